@@ -1,0 +1,28 @@
+"""Ray optics with code: rays meeting planes, spheres and triangles, mirrors and glass.
+
+Importing `lesson` loads numpy and nothing heavier: the sympy derivations
+(`lesson.plane.derive_t`, ...) import sympy when they are called, and the
+plotting and widget helpers live in modules of their own.
+
+>>> import lesson
+>>> lesson.intersect_plane([0, 0, 2], [0, 0, -1], [0, 0, 1]).point.tolist()
+[0.0, 0.0, 0.0]
+"""
+
+from ._validate import InputError
+from .fresnel import fresnel, schlick
+from .hit import Hit
+from .plane import intersect_plane
+from .reflection import reflect
+from .refraction import refract
+from .scene import Path, Paths, Scene
+from .sphere import intersect_sphere
+from .surfaces import Plane, Sphere, Triangle
+from .triangle import intersect_triangle
+
+__all__ = [
+    "Hit", "InputError", "Path", "Paths", "Plane", "Scene", "Sphere", "Triangle",
+    "fresnel", "intersect_plane", "intersect_sphere", "intersect_triangle",
+    "reflect", "refract", "schlick",
+]
+__version__ = "0.1.0"

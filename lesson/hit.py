@@ -1,0 +1,53 @@
+"""What a ray meets: the `Hit` record that every intersection returns."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def fmt(v, digits=4):
+    """(x, y, z) to `digits` decimals, without the "-0.0000" that rounding leaves."""
+    return "(" + ", ".join(fmt_number(x, digits) for x in v) + ")"
+
+
+def fmt_number(x, digits=4):
+    s = f"{x:.{digits}f}"
+    return s.lstrip("-") if float(s) == 0 else s
+
+
+@dataclass(frozen=True, slots=True)
+class Hit:
+    """Where a ray p0 + t v0 (v0 of unit length) meets a surface.
+
+    t           distance along the unit direction, t > 0
+    point       p1 = p0 + t v0
+    normal      unit surface normal on the side the ray comes from (normal . v0 < 0)
+    direction   the mirror-reflected unit direction v1 = v0 - 2 (v0 . n) n
+    barycentric for a triangle, the exercise's (t2, t3) with
+                p1 = q1 + t2 (q2 - q1) + t3 (q3 - q1); None otherwise
+    """
+
+    t: float
+    point: np.ndarray
+    normal: np.ndarray
+    direction: np.ndarray
+    barycentric: tuple[float, float] | None = None
+
+    def __repr__(self):
+        bary = "" if self.barycentric is None else f", barycentric={fmt(self.barycentric)}"
+        return (
+            f"Hit(t={self.t:.4f}, point={fmt(self.point)}, normal={fmt(self.normal)}, "
+            f"direction={fmt(self.direction)}{bary})"
+        )
+
+
+def make_hit(p0, v0, t, n, barycentric=None, point=None):
+    """Build the Hit of one ray from its t and a unit normal of either orientation."""
+    from .reflection import reflect_unit
+
+    if point is None:
+        point = p0 + t * v0
+    # Face the normal towards the incoming ray, as the exercise's inside case asks.
+    if n @ v0 > 0:
+        n = -n
+    return Hit(float(t), point, n, reflect_unit(v0, n), barycentric)

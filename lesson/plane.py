@@ -1,0 +1,84 @@
+"""Exercise 1: a ray meets a plane.
+
+A ray p0 + t v0 (t > 0, v0 a unit vector) meets the plane {q : (q - a) . n = 0}
+through the point a with normal n where
+
+    t = (a - p0) . n / (v0 . n).
+
+The exercise's plane passes through the origin (a = 0), so t = -(p0 . n) / (v0 . n).
+When v0 . n = 0 the ray is parallel to the plane: it never meets it, or lies in
+it; either way there is no reflection, and we report a miss.
+
+We compute (a - p0) . n rather than a . n - p0 . n: when the eye is close to a
+plane far from the origin the second form subtracts two large, nearly equal
+numbers, while a - p0 is small and exact.
+"""
+
+import numpy as np
+
+from . import _validate
+from ._vec import dot
+from .hit import make_hit
+
+
+def plane_t(p0, v0, a, n):
+    """Distance t along unit direction(s) v0 to the plane(s) through a with normal n.
+
+    All arguments are arrays of shape (..., 3) that broadcast together. Returns
+    t > 0 where the ray meets the plane and +inf where it does not (behind the
+    origin, or parallel).
+
+    >>> float(plane_t(np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]),
+    ...               np.zeros(3), np.array([0.0, 0.0, 1.0])))
+    2.0
+    """
+    num = dot(a - p0, n)
+    den = dot(v0, n)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t = num / den
+    # den == 0 (parallel) gives +-inf or nan; both are misses.
+    return np.where(t > 0, t, np.inf)
+
+
+def intersect_plane(p0, v0, n):
+    """Where the ray from p0 along v0 meets the plane through the origin with normal n.
+
+    Returns None for a miss, else a `Hit` whose `normal` faces the ray and whose
+    `direction` is the reflected v1. v0 and n need not have unit length.
+
+    >>> intersect_plane([0, 0, 2], [1, 0, -1], [0, 0, 1])
+    Hit(t=2.8284, point=(2.0000, 0.0000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.7071, 0.0000, 0.7071))
+    """
+    p0 = _validate.vectors(p0, "p0")
+    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
+    n = _validate.directions(n, "n", dtype=p0.dtype)
+    for name, a in (("p0", p0), ("v0", v0), ("n", n)):
+        if a.ndim != 1:
+            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
+    t = plane_t(p0, v0, np.zeros_like(p0), n)
+    if not np.isfinite(t):
+        return None
+    return make_hit(p0, v0, t, n)
+
+
+def derive_t():
+    """Solve (p0 + t v0) . n = 0 for t with sympy.
+
+    Returns a dict: the `equation` (a sympy Eq), the solution `t` and, for the
+    plane through a point a, `t_point` solving (p0 + t v0 - a) . n = 0.
+
+    >>> derive_t()["t"]
+    (-n_x*p0_x - n_y*p0_y - n_z*p0_z)/(n_x*v0_x + n_y*v0_y + n_z*v0_z)
+    """
+    import sympy as sp
+
+    t = sp.Symbol("t", real=True)
+    p0 = sp.Matrix(sp.symbols("p0_x p0_y p0_z", real=True))
+    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
+    n = sp.Matrix(sp.symbols("n_x n_y n_z", real=True))
+    a = sp.Matrix(sp.symbols("a_x a_y a_z", real=True))
+    equation = sp.Eq((p0 + t * v0).dot(n), 0)
+    (t_origin,) = sp.solve(equation, t)
+    (t_point,) = sp.solve(sp.Eq((p0 + t * v0 - a).dot(n), 0), t)
+    return {"equation": equation, "t": t_origin, "t_point": t_point,
+            "symbols": {"t": t, "p0": p0, "v0": v0, "n": n, "a": a}}

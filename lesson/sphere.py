@@ -1,0 +1,148 @@
+"""Exercise 2: a ray meets a sphere.
+
+The sphere of radius r about c is {q : |q - c|^2 = r^2}. With f = p0 - c the ray
+p0 + t v0 meets it where
+
+    a t^2 + b t + c0 = 0,   a = v0 . v0,  b = 2 v0 . f,  c0 = f . f - r^2,
+
+and the exercise solves that with the quadratic formula. Three ways to do it:
+
+textbook  t = (-b -+ sqrt(b^2 - 4 a c0)) / (2 a), exactly as on the sheet.
+          Fails in two ways: b^2 - 4 a c0 cancels catastrophically when the
+          sphere is small and far (b^2 and 4 a c0 are both huge), and the root
+          -b + sqrt(...) cancels when one root is much smaller than the other.
+stable    q = -(b + sign(b) sqrt(disc)) / 2, roots q / a and c0 / q: no
+          subtraction of nearly equal numbers between the two roots.
+robust    the stable roots, with the discriminant computed from the distance l
+          of the centre to the ray: disc / (4 a) = r^2 - |f - (f . v0) v0 / a|^2,
+          (Ray Tracing Gems, ch. 7; pbrt-v4's sphere does the same), and the hit
+          point projected back onto the sphere.
+
+A discriminant <= 0 (a miss, or a tangent ray that only grazes the sphere) is a
+miss. The first root t1 > 0 is the hit from outside; if t1 <= 0 < t2 the ray
+starts inside and hits the inner wall at t2 with the inward normal.
+"""
+
+import numpy as np
+
+from . import _validate
+from ._vec import dot
+from .hit import make_hit
+
+METHODS = ("textbook", "stable", "robust")
+
+
+def sphere_roots(p0, v0, center, r, method="robust"):
+    """Both roots t1 <= t2 of |p0 + t v0 - center|^2 = r^2, or +inf where there are none.
+
+    p0, v0 (v0 unit) and center are arrays of shape (..., 3) that broadcast, r
+    broadcasts against their leading shape. The discriminant must be > 0 for
+    a hit: a tangent ray is a miss.
+
+    >>> t1, t2 = sphere_roots(np.array([0.0, 0.0, -5.0]), np.array([0.0, 0.0, 1.0]),
+    ...                       np.zeros(3), 1.0)
+    >>> float(t1), float(t2)
+    (4.0, 6.0)
+    """
+    f = p0 - center
+    a = dot(v0, v0)
+    b = 2 * dot(v0, f)
+    c0 = dot(f, f) - r * r
+    if method == "robust":
+        # disc = 4 a (r^2 - |l|^2), l the perpendicular from the centre to the ray.
+        l = f - (dot(f, v0) / a)[..., None] * v0
+        disc = 4 * a * (r * r - dot(l, l))
+    elif method in ("textbook", "stable"):
+        disc = b * b - 4 * a * c0
+    else:
+        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
+    hit = disc > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(np.where(hit, disc, 0))
+        if method == "textbook":
+            t1 = (-b - root) / (2 * a)
+            t2 = (-b + root) / (2 * a)
+        else:
+            # q carries the sign of b so that b and the root add, never cancel.
+            q = -0.5 * (b + np.copysign(root, b))
+            r1, r2 = q / a, c0 / q
+            t1, t2 = np.minimum(r1, r2), np.maximum(r1, r2)
+    return np.where(hit, t1, np.inf), np.where(hit, t2, np.inf)
+
+
+def first_root(t1, t2, t_min=0):
+    """The first root ahead of the ray: t1 if t1 > t_min, else t2 if t2 > t_min, else +inf."""
+    return np.where(t1 > t_min, t1, np.where(t2 > t_min, t2, np.inf))
+
+
+def sphere_point(p0, v0, t, center, r, method="robust"):
+    """The hit point p0 + t v0, projected back onto the sphere by the robust method."""
+    point = p0 + t[..., None] * v0 if np.ndim(t) else p0 + t * v0
+    if method == "robust":
+        rel = point - center
+        point = center + rel * (r / np.sqrt(dot(rel, rel)))[..., None]
+    return point
+
+
+def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
+    """Where the ray from p0 along v0 first meets the sphere of radius r about center.
+
+    Returns None for a miss (tangent rays included), else a `Hit` whose normal
+    faces the ray: outward for a ray from outside, inward for one from inside.
+
+    >>> intersect_sphere([0, 0, -5], [0, 0, 1], 1)
+    Hit(t=4.0000, point=(0.0000, 0.0000, -1.0000), normal=(0.0000, 0.0000, -1.0000), direction=(0.0000, 0.0000, -1.0000))
+    """
+    p0 = _validate.vectors(p0, "p0")
+    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
+    center = _validate.vectors(center, "center", dtype=p0.dtype)
+    r = _validate.positive(r, "r", dtype=p0.dtype)
+    for name, a in (("p0", p0), ("v0", v0), ("center", center)):
+        if a.ndim != 1:
+            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
+    if r.ndim:
+        raise _validate.InputError(f"r must be one number, got shape {r.shape}")
+    t = first_root(*sphere_roots(p0, v0, center, r, method))
+    if not np.isfinite(t):
+        return None
+    point = sphere_point(p0, v0, t, center, r, method)
+    rel = point - center
+    return make_hit(p0, v0, t, rel / np.sqrt(rel @ rel), point=point)
+
+
+def derive_quadratic():
+    """Expand |p0 + t v0|^2 = r^2 into a t^2 + b t + c = 0 and solve it.
+
+    Returns a dict of sympy objects: the coefficients `a`, `b`, `c`, the `roots`
+    from the quadratic formula, and three identities that simplify to zero:
+    `check_expansion` (the polynomial equals the expanded sphere equation),
+    `check_vieta` (the stable roots q/a and c/q have the textbook sum and product)
+    and `check_discriminant` (b^2 - 4ac = 4a (r^2 - |l|^2), l = f - (f.v0/a) v0).
+
+    >>> d = derive_quadratic()
+    >>> d["a"], d["check_expansion"], d["check_vieta"], d["check_discriminant"]
+    (v0_x**2 + v0_y**2 + v0_z**2, 0, (0, 0), 0)
+    """
+    import sympy as sp
+
+    t, r = sp.Symbol("t", real=True), sp.Symbol("r", positive=True)
+    p0 = sp.Matrix(sp.symbols("p0_x p0_y p0_z", real=True))
+    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
+    p = p0 + t * v0
+    poly = sp.Poly(sp.expand(p.dot(p) - r**2), t)
+    a, b, c = poly.all_coeffs()
+    disc = b**2 - 4 * a * c
+    roots = [(-b - sp.sqrt(disc)) / (2 * a), (-b + sp.sqrt(disc)) / (2 * a)]
+    # The stable pair: q = -(b + sqrt(disc)) / 2 (for b > 0), roots q/a and c/q.
+    q = -(b + sp.sqrt(disc)) / 2
+    vieta = (sp.simplify(q / a + c / q - (roots[0] + roots[1])),
+             sp.simplify((q / a) * (c / q) - roots[0] * roots[1]))
+    l = p0 - (p0.dot(v0) / a) * v0
+    return {
+        "equation": sp.Eq(p.dot(p), r**2),
+        "a": a, "b": b, "c": c, "discriminant": disc, "roots": roots,
+        "check_expansion": sp.expand(poly.as_expr() - (p.dot(p) - r**2)),
+        "check_vieta": vieta,
+        "check_discriminant": sp.simplify(disc - 4 * a * (r**2 - l.dot(l))),
+        "symbols": {"t": t, "r": r, "p0": p0, "v0": v0},
+    }

@@ -1,0 +1,217 @@
+"""Exercise 3: a ray meets a triangle.
+
+The ray p0 + t1 v0 meets the triangle q1 q2 q3 where
+
+    p0 + t1 v0 = q1 + t2 e1 + t3 e2,    e1 = q2 - q1,  e2 = q3 - q1,
+
+with t1 > 0, t2 >= 0, t3 >= 0 and t2 + t3 <= 1 (edges and corners count as
+hits). That is a 3 x 3 linear system M (t1, t2, t3) = s for the columns
+M = [v0, -e1, -e2] and s = q1 - p0. Three ways to solve it:
+
+solve            a general linear solver (numpy's LAPACK), as on the sheet.
+moller-trumbore  Cramer's rule written with scalar triple products (Moeller &
+                 Trumbore 1997), rejecting |det| < 1e-6 as the paper does. The
+                 epsilon is absolute, so tiny triangles are lost and a ray
+                 through a shared edge can slip between two triangles.
+watertight       Woop, Benthin & Wald 2013 (as in pbrt-v4): shear space so the
+                 ray runs along +z, then decide with three 2-D edge functions.
+                 Two triangles sharing an edge compute that edge's function
+                 from the same numbers with opposite sign, so no ray leaks.
+
+A ray in the triangle's plane (det = 0) meets it in a segment, not at a point,
+and has nothing to reflect from: it is a miss.
+"""
+
+import numpy as np
+
+from . import _validate
+from ._vec import cross, dot
+from .hit import make_hit
+
+METHODS = ("solve", "moller-trumbore", "watertight")
+MT_EPSILON = 1e-6  # the 1997 paper's EPSILON
+
+
+def triangle_hits(p0, v0, q1, e1, e2, method="watertight"):
+    """(t1, t2, t3) for rays p0 + t1 v0 against triangles q1 + t2 e1 + t3 e2.
+
+    Rays are arrays of shape (..., 3), triangles broadcast against them.
+    t1 is +inf (and t2, t3 are 0) where the ray misses.
+
+    >>> t1, t2, t3 = triangle_hits(np.array([0.2, 0.3, 1.0]), np.array([0.0, 0.0, -1.0]),
+    ...     np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    >>> [round(float(x), 12) for x in (t1, t2, t3)]
+    [1.0, 0.2, 0.3]
+    """
+    if method == "watertight":
+        t1, t2, t3, hit = _watertight(p0, v0, q1, e1, e2)
+    elif method == "moller-trumbore":
+        t1, t2, t3, hit = _moller_trumbore(p0, v0, q1, e1, e2)
+    elif method == "solve":
+        t1, t2, t3, hit = _solve(p0, v0, q1, e1, e2)
+    else:
+        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
+    hit &= t1 > 0
+    return np.where(hit, t1, np.inf), np.where(hit, t2, 0), np.where(hit, t3, 0)
+
+
+def _inside(t2, t3):
+    return (t2 >= 0) & (t3 >= 0) & (t2 + t3 <= 1)
+
+
+def _moller_trumbore(p0, v0, q1, e1, e2):
+    pvec = cross(v0, e2)
+    det = dot(e1, pvec)
+    hit = np.abs(det) >= MT_EPSILON
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_det = 1 / np.where(hit, det, 1)
+        s = p0 - q1
+        t2 = dot(s, pvec) * inv_det
+        qvec = cross(s, e1)
+        t3 = dot(v0, qvec) * inv_det
+        t1 = dot(e2, qvec) * inv_det
+    return t1, t2, t3, hit & _inside(t2, t3)
+
+
+def _solve(p0, v0, q1, e1, e2):
+    v0, e1, e2, s = np.broadcast_arrays(v0, e1, e2, q1 - p0)
+    m = np.stack([v0, -e1, -e2], axis=-1)
+    # LAPACK raises on one singular matrix in the batch: swap those for the
+    # identity, solve, and mark them as misses.
+    singular = np.linalg.det(m) == 0
+    m = np.where(singular[..., None, None], np.eye(3, dtype=m.dtype), m)
+    t = np.linalg.solve(m, s[..., None])[..., 0]
+    t1, t2, t3 = t[..., 0], t[..., 1], t[..., 2]
+    return t1, t2, t3, ~singular & _inside(t2, t3)
+
+
+def _watertight(p0, v0, q1, e1, e2):
+    # Translate the vertices so that the ray starts at the origin.
+    a, b, c = q1 - p0, q1 + e1 - p0, q1 + e2 - p0
+    # Permute axes so that z is v0's largest component; swap x and y when it is
+    # negative, so that the winding (and the sign of det) is kept. Rays fall
+    # into at most six permutations: work through them one at a time.
+    kz = np.argmax(np.abs(v0), axis=-1)
+    neg = np.take_along_axis(v0, kz[..., None], -1)[..., 0] < 0
+    code = 2 * kz + neg
+    first = code.flat[0]
+    if np.all(code == first):  # one ray, or rays all alike
+        return _watertight_sheared(*_permutation(first), v0, a, b, c)
+    a, b, c = np.broadcast_arrays(a, b, c)
+    v0 = np.broadcast_to(v0, a.shape)
+    code = np.broadcast_to(code[..., None], a.shape)[..., 0]
+    out = [np.empty(a.shape[:-1], dtype=a.dtype) for _ in range(3)] + [
+        np.empty(a.shape[:-1], dtype=bool)]
+    for k in np.unique(code):
+        rows = code == k
+        for o, r in zip(out, _watertight_sheared(*_permutation(k), v0[rows], a[rows],
+                                                 b[rows], c[rows])):
+            o[rows] = r
+    return tuple(out)
+
+
+def _permutation(code):
+    kz, neg = divmod(int(code), 2)
+    kx, ky = (kz + 1) % 3, (kz + 2) % 3
+    return (ky, kx, kz) if neg else (kx, ky, kz)
+
+
+def _watertight_sheared(kx, ky, kz, v0, a, b, c):
+    # Shear x and y so that the ray points along +z.
+    sz = 1 / v0[..., kz]
+    sx, sy = v0[..., kx] * sz, v0[..., ky] * sz
+    ax, ay = a[..., kx] - sx * a[..., kz], a[..., ky] - sy * a[..., kz]
+    bx, by = b[..., kx] - sx * b[..., kz], b[..., ky] - sy * b[..., kz]
+    cx, cy = c[..., kx] - sx * c[..., kz], c[..., ky] - sy * c[..., kz]
+    # Edge functions: u weighs q1, v weighs q2, w weighs q3.
+    u = bx * cy - by * cx
+    v = cx * ay - cy * ax
+    w = ax * by - ay * bx
+    if u.dtype == np.float32:
+        # An edge function of exactly 0 may be a float32 rounding: redo in float64.
+        zero = (u == 0) | (v == 0) | (w == 0)
+        if np.any(zero):
+            ax64, ay64, bx64, by64, cx64, cy64 = (
+                x.astype(np.float64) for x in (ax, ay, bx, by, cx, cy))
+            u = np.where(zero, bx64 * cy64 - by64 * cx64, u).astype(np.float32)
+            v = np.where(zero, cx64 * ay64 - cy64 * ax64, v).astype(np.float32)
+            w = np.where(zero, ax64 * by64 - ay64 * bx64, w).astype(np.float32)
+    # Inside when the three have one sign (zero counts for both: edges are hits).
+    inside = ~(((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0)))
+    det = u + v + w
+    hit = inside & (det != 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_det = 1 / np.where(hit, det, 1)
+        t1 = (u * a[..., kz] + v * b[..., kz] + w * c[..., kz]) * sz * inv_det
+        t2, t3 = v * inv_det, w * inv_det
+    return t1, t2, t3, hit
+
+
+def triangle_normal(q1, q2, q3):
+    """The unit normal (q2 - q1) x (q3 - q1) / |...|; zero area is an error."""
+    n = cross(q2 - q1, q3 - q1)
+    nn = dot(n, n)
+    if np.any(~(nn > 0)):
+        raise _validate.InputError(
+            "q1, q2, q3 must span a triangle of nonzero area, got collinear points")
+    return n / np.sqrt(nn)[..., None]
+
+
+def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
+    """Where the ray from p0 along v0 meets the triangle q1 q2 q3 (either face).
+
+    Returns None for a miss, else a `Hit` with `barycentric` = (t2, t3).
+
+    >>> intersect_triangle([0.2, 0.3, 1], [0, 0, -1], [0, 0, 0], [1, 0, 0], [0, 1, 0])
+    Hit(t=1.0000, point=(0.2000, 0.3000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.0000, 0.0000, 1.0000), barycentric=(0.2000, 0.3000))
+    """
+    p0 = _validate.vectors(p0, "p0")
+    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
+    q1, q2, q3 = (_validate.vectors(q, name, dtype=p0.dtype)
+                  for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
+    for name, a in (("p0", p0), ("v0", v0), ("q1", q1), ("q2", q2), ("q3", q3)):
+        if a.ndim != 1:
+            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
+    n = triangle_normal(q1, q2, q3)
+    t1, t2, t3 = triangle_hits(p0, v0, q1, q2 - q1, q3 - q1, method)
+    if not np.isfinite(t1):
+        return None
+    return make_hit(p0, v0, t1, n, barycentric=(float(t2), float(t3)))
+
+
+def derive_cramer():
+    """Solve p0 + t1 v0 = q1 + t2 e1 + t3 e2 by Cramer's rule, and match Moeller-Trumbore.
+
+    Returns a dict of sympy objects: the system `matrix` M = [v0, -e1, -e2] and
+    right side `s`, the Cramer `solution` (t1, t2, t3), the Moeller-Trumbore
+    expressions `mt` (with P = v0 x e2, Q = s' x e1, s' = p0 - q1:
+    det = e1.P, t1 = e2.Q/det, t2 = s'.P/det, t3 = v0.Q/det) and
+    `check`, their differences, which simplify to zero.
+
+    >>> derive_cramer()["check"]
+    (0, 0, 0)
+    """
+    import sympy as sp
+
+    p0 = sp.Matrix(sp.symbols("p0_x p0_y p0_z", real=True))
+    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
+    q1 = sp.Matrix(sp.symbols("q1_x q1_y q1_z", real=True))
+    e1 = sp.Matrix(sp.symbols("e1_x e1_y e1_z", real=True))
+    e2 = sp.Matrix(sp.symbols("e2_x e2_y e2_z", real=True))
+    m = sp.Matrix.hstack(v0, -e1, -e2)
+    s = q1 - p0
+    det = m.det()
+    solution = []
+    for k in range(3):
+        mk = m.copy()
+        mk[:, k] = s
+        solution.append(mk.det() / det)
+    P = v0.cross(e2)
+    s_mt = p0 - q1
+    Q = s_mt.cross(e1)
+    det_mt = e1.dot(P)
+    mt = (e2.dot(Q) / det_mt, s_mt.dot(P) / det_mt, v0.dot(Q) / det_mt)
+    check = tuple(sp.simplify(x - y) for x, y in zip(solution, mt))
+    return {"matrix": m, "s": s, "det": det, "solution": tuple(solution), "mt": mt,
+            "det_mt": det_mt, "check": check,
+            "symbols": {"p0": p0, "v0": v0, "q1": q1, "e1": e1, "e2": e2}}
