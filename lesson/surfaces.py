@@ -46,6 +46,10 @@ class Plane:
 class Sphere:
     """The sphere of radius `r` about `center`: a mirror, or glass of index `glass`.
 
+    A glass sphere sits in air (index 1): light refracts into it and out of it
+    and is totally reflected inside where Snell's law has no solution. Glass
+    spheres must not overlap or nest; the tracer does not track a stack of media.
+
     >>> Sphere([0, 0, 0], 1).intersect([0, 0, -5], [0, 0, 1]).point.tolist()
     [0.0, 0.0, -1.0]
     """
