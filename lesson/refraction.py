@@ -41,7 +41,8 @@ def snell(v0, n, eta):
     # surface, carrying no energy (Fresnel R = 1): count it as reflected.
     tir = sin2_t >= 1
     cos_t = np.sqrt(np.maximum(1 - sin2_t, 0))
-    v1 = eta * v_t - cos_t[..., None] * n
+    # eta is one number or one per ray: give it the rows' shape.
+    v1 = np.asarray(eta)[..., None] * v_t - cos_t[..., None] * n
     v1 = np.where(tir[..., None], reflect_unit(v0, n), v1)
     return unit(v1), tir
 
