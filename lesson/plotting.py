@@ -1,0 +1,279 @@
+"""3-D pictures of surfaces and rays for the course notebooks (matplotlib).
+
+Each function returns a `matplotlib.figure.Figure` made without pyplot, so no
+figure is left open behind the caller's back: a notebook shows the one that a
+cell returns, and a widget panel renders it to a PNG. matplotlib is imported
+here, never by `import lesson`.
+
+Colours: the incoming ray is drawn in orange, reflected segments in blue,
+refracted segments (inside glass) in green, normals as short black arrows.
+
+>>> fig = plane_figure([0, 0, 2], [1, 0, -1], [0, 0, 1])
+>>> type(fig).__name__, len(fig.axes)
+('Figure', 1)
+"""
+
+import numpy as np
+
+INCOMING, REFLECTED, REFRACTED = "tab:orange", "tab:blue", "tab:green"
+
+
+def new_figure(width=5.5, height=4.5, three_d=True):
+    """A Figure with one axes (3-D unless told otherwise)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout="constrained")
+    ax = fig.add_subplot(projection="3d" if three_d else None)
+    return fig, ax
+
+
+def equal_axes(ax, points, pad=0.3):
+    """Limits that hold `points` (k, 3) in a cube, so that angles look like angles."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    mid, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.5) + pad
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+
+
+def draw_plane(ax, point, normal, half=2.5, color="0.6"):
+    """A square patch of the plane through `point` with normal `normal`; returns its corners."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    point, normal = np.asarray(point, float), np.asarray(normal, float)
+    normal = normal / np.linalg.norm(normal)
+    # Two unit vectors in the plane: any vector not along n, crossed with n.
+    helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
+    e1 = np.cross(normal, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    corners = np.array([point + half * (a * e1 + b * e2)
+                        for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    ax.add_collection3d(Poly3DCollection([corners], facecolor=color, alpha=0.35,
+                                         edgecolor="0.4"))
+    return corners
+
+
+def draw_triangle(ax, q1, q2, q3, color="tab:purple", label=None):
+    """The triangle q1 q2 q3, filled; returns its vertices (3, 3)."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    q = np.array([q1, q2, q3], dtype=float)
+    ax.add_collection3d(Poly3DCollection([q], facecolor=color, alpha=0.35, edgecolor=color))
+    if label is not None:
+        c = q.mean(axis=0)
+        ax.text(c[0], c[1], c[2], label, color=color)
+    return q
+
+
+def draw_sphere(ax, center, r, color="0.6", alpha=0.2):
+    """A wire-frame sphere; returns the corners of its bounding box."""
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+    c = np.asarray(center, float)
+    x = c[0] + r * np.cos(u) * np.sin(v)
+    y = c[1] + r * np.sin(u) * np.sin(v)
+    z = c[2] + r * np.cos(v)
+    ax.plot_wireframe(x, y, z, color=color, alpha=alpha, linewidth=0.6)
+    return np.array([c - r, c + r])
+
+
+def draw_objects(ax, objects):
+    """Every Plane, Sphere and Triangle of a scene; returns points the view must hold."""
+    colors = ["tab:purple", "tab:red", "tab:cyan", "tab:olive", "tab:brown", "tab:pink"]
+    keep = []
+    for k, obj in enumerate(objects):
+        color = colors[k % len(colors)]
+        if obj.kind == "triangle":
+            keep.append(draw_triangle(ax, obj.q1, obj.q2, obj.q3, color, label=str(k + 1)))
+        elif obj.kind == "sphere":
+            glass = obj.glass is not None
+            keep.append(draw_sphere(ax, obj.center, obj.r, "tab:green" if glass else color,
+                                    0.15 if glass else 0.3))
+        else:
+            keep.append(draw_plane(ax, obj.point, obj.normal))
+    return np.concatenate(keep) if keep else np.zeros((0, 3))
+
+
+def draw_path(ax, p0, points, v_last, tail=1.0, inside=None):
+    """The ray from p0 through `points` (k, 3), then `tail` along `v_last`.
+
+    `inside[k]` True draws segment k (the one ending at points[k]) as refracted.
+    Returns every point drawn.
+    """
+    pts = np.vstack([np.asarray(p0, float)[None], np.asarray(points, float).reshape(-1, 3)])
+    for k in range(len(pts) - 1):
+        color = INCOMING if k == 0 else (
+            REFRACTED if inside is not None and inside[k] else REFLECTED)
+        ax.plot(*pts[k:k + 2].T, color=color, linewidth=2)
+    end = pts[-1] + tail * np.asarray(v_last, float)
+    color = INCOMING if len(pts) == 1 else REFLECTED
+    ax.plot(*np.array([pts[-1], end]).T, color=color, linewidth=2, linestyle="--")
+    if len(pts) > 1:
+        ax.scatter(*pts[1:].T, color="black", s=12)
+    return np.vstack([pts, end[None]])
+
+
+def draw_normal(ax, point, normal, length=0.7):
+    """A short arrow along the unit normal at `point`."""
+    ax.quiver(*point, *(length * np.asarray(normal, float)), color="black", linewidth=1)
+
+
+def plane_figure(p0, v0, n, half=3.0):
+    """Exercise 1: the plane through the origin, the ray and its reflection."""
+    from .plane import intersect_plane
+
+    fig, ax = new_figure()
+    hit = intersect_plane(p0, v0, n)
+    keep = [draw_plane(ax, [0, 0, 0], n, half)]
+    v0u = np.asarray(v0, float) / np.linalg.norm(v0)
+    if hit is None:
+        keep.append(draw_path(ax, p0, [], v0u, tail=3.0))
+        ax.set_title("miss")
+    else:
+        keep.append(draw_path(ax, p0, [hit.point], hit.direction, tail=hit.t))
+        draw_normal(ax, hit.point, hit.normal)
+        ax.set_title(f"t = {hit.t:.4f}")
+    equal_axes(ax, np.vstack(keep), pad=0)
+    return fig
+
+
+def sphere_figure(p0, v0, r=1.0, center=(0, 0, 0), method="robust"):
+    """Exercise 2: the sphere, the ray, the normal at the hit and the reflection."""
+    from .sphere import intersect_sphere
+
+    fig, ax = new_figure()
+    keep = [draw_sphere(ax, center, r, "tab:purple", 0.3)]
+    hit = intersect_sphere(p0, v0, r, center, method=method)
+    v0u = np.asarray(v0, float) / np.linalg.norm(v0)
+    if hit is None:
+        keep.append(draw_path(ax, p0, [], v0u, tail=2 * r + 3))
+        ax.set_title("miss")
+    else:
+        keep.append(draw_path(ax, p0, [hit.point], hit.direction, tail=1.5 * r))
+        draw_normal(ax, hit.point, hit.normal, 0.6 * r)
+        ax.set_title(f"t = {hit.t:.4f}")
+    equal_axes(ax, np.vstack(keep))
+    return fig
+
+
+def triangle_figure(p0, v0, q1, q2, q3, method="watertight"):
+    """Exercise 3: the triangle, the ray and, if it hits, the normal and the reflection."""
+    from .triangle import intersect_triangle
+
+    fig, ax = new_figure()
+    keep = [draw_triangle(ax, q1, q2, q3)]
+    hit = intersect_triangle(p0, v0, q1, q2, q3, method=method)
+    v0u = np.asarray(v0, float) / np.linalg.norm(v0)
+    size = float(np.ptp(keep[0]))
+    if hit is None:
+        keep.append(draw_path(ax, p0, [], v0u, tail=size))
+        ax.set_title("miss")
+    else:
+        keep.append(draw_path(ax, p0, [hit.point], hit.direction, tail=hit.t))
+        draw_normal(ax, hit.point, hit.normal, 0.3 * size)
+        ax.set_title(f"t = {hit.t:.4f}, (t2, t3) = ({hit.barycentric[0]:.4f}, "
+                     f"{hit.barycentric[1]:.4f})")
+    equal_axes(ax, np.vstack(keep))
+    return fig
+
+
+def path_figure(objects, path, upto=None, tail=1.0, title=None):
+    """Any scene: its objects and `path` (a `lesson.Path`) up to event `upto`.
+
+    Segments inside glass spheres are drawn green.
+    """
+    fig, ax = new_figure()
+    k = len(path) if upto is None else int(upto)
+    points, dirs = path.points[:k], path.directions[:k]
+    v_last = dirs[-1] if k else path.v0
+    inside = _inside_glass(objects, path.p0, points)
+    keep = [draw_objects(ax, objects), draw_path(ax, path.p0, points, v_last, tail, inside)]
+    equal_axes(ax, np.vstack(keep))
+    if title is not None:
+        ax.set_title(title)
+    return fig
+
+
+def _inside_glass(objects, p0, points):
+    """For each segment, whether its midpoint lies inside a glass sphere."""
+    pts = np.vstack([np.asarray(p0, float)[None], points])
+    mids = (pts[1:] + pts[:-1]) / 2
+    inside = np.zeros(len(mids), dtype=bool)
+    for obj in objects:
+        if obj.kind == "sphere" and obj.glass is not None:
+            inside |= np.linalg.norm(mids - obj.center, axis=1) < obj.r
+    return inside
+
+
+def fresnel_axes(ax, n1, n2, cos_mark=None):
+    """Exact Fresnel reflectance and Schlick's approximation against cos_i, and their difference."""
+    from .fresnel import fresnel, schlick
+
+    cos_i = np.linspace(0, 1, 401)
+    exact, approx = fresnel(cos_i, n1, n2), schlick(cos_i, n1, n2)
+    ax.plot(cos_i, exact, label="Fresnel (exact)", color="tab:blue")
+    ax.plot(cos_i, approx, label="Schlick", color="tab:orange", linestyle="--")
+    ax.plot(cos_i, approx - exact, label="Schlick - Fresnel", color="tab:red")
+    if cos_mark is not None:
+        ax.axvline(cos_mark, color="0.5", linewidth=1)
+    ax.axhline(0, color="0.8", linewidth=0.8)
+    ax.set_xlabel("cos_i")
+    ax.set_ylabel("reflectance R")
+    ax.set_title(f"n1 = {n1:.2f} into n2 = {n2:.2f}")
+    ax.legend(fontsize="small")
+
+
+def fresnel_figure(n1, n2, cos_mark=None):
+    """`fresnel_axes` on a figure of its own."""
+    fig, ax = new_figure(5.5, 3.8, three_d=False)
+    fresnel_axes(ax, n1, n2, cos_mark)
+    return fig
+
+
+def glass_figure(index, impact):
+    """Exercise 5's panel: the ray through the glass sphere (left), R against cos_i (right)."""
+    from matplotlib.figure import Figure
+
+    from .widgets import glass_path, glass_rays
+
+    path = glass_path(index, impact)
+    p0, v0 = glass_rays(impact)
+    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    from .surfaces import Sphere
+
+    objects = [Sphere([0, 0, 0], 1, glass=index)]
+    v_last = path.directions[-1] if len(path) else v0
+    keep = [draw_objects(ax, objects),
+            draw_path(ax, p0, path.points, v_last, 1.5, _inside_glass(objects, p0, path.points))]
+    equal_axes(ax, np.vstack(keep), pad=0)
+    ax.view_init(elev=90, azim=-90)  # look down z: the ray stays in the plane z = 0
+    ax.set_title(", ".join(path.events) or "miss")
+    cos_i = float(np.clip(-v0 @ path.points[0], 0, 1)) if len(path) else None
+    fresnel_axes(fig.add_subplot(1, 2, 2), 1.0, float(index), cos_i)
+    return fig
+
+
+def triangles_figure(bounce=4):
+    """Exercise 4: both triangles and the ray's path up to bounce `bounce`."""
+    from .surfaces import Triangle
+    from .widgets import TRIANGLES, triangles_path
+
+    path = triangles_path()
+    return path_figure([Triangle(*q) for q in TRIANGLES], path, upto=bounce, tail=1.5,
+                       title=f"bounce {int(bounce)} of {len(path)}")
+
+
+def spheres_figure(v0_x, v0_y, max_bounces=30):
+    """Exercise 6: the three spheres and the ray aimed along (v0_x, v0_y, -1)."""
+    from .widgets import spheres_scene
+
+    scene, p0, _, _ = spheres_scene()
+    path = scene.trace(p0, [float(v0_x), float(v0_y), -1.0], max_bounces=int(max_bounces))
+    return path_figure(scene.objects, path, tail=1.5, title=f"{len(path)} bounces")
