@@ -9,9 +9,14 @@ The exercise's plane passes through the origin (a = 0), so t = -(p0 . n) / (v0 .
 When v0 . n = 0 the ray is parallel to the plane: it never meets it, or lies in
 it; either way there is no reflection, and we report a miss.
 
-We compute (a - p0) . n rather than a . n - p0 . n: when the eye is close to a
-plane far from the origin the second form subtracts two large, nearly equal
-numbers, while a - p0 is small and exact.
+Two ways to compute the numerator, chosen with `method=`:
+
+difference  (a - p0) . n, the default.
+textbook    a . n - p0 . n, the plane written as q . n = d with d = a . n.
+            When the eye is close to a plane far from the origin this
+            subtracts two large, nearly equal numbers, while a - p0 is small
+            and exact (Sterbenz: the difference of two floats within a factor
+            of two of each other is exact).
 """
 
 import numpy as np
@@ -20,19 +25,27 @@ from . import _validate
 from ._vec import dot
 from .hit import make_hit
 
+METHODS = ("textbook", "difference")
 
-def plane_t(p0, v0, a, n):
+
+def plane_t(p0, v0, a, n, method="difference"):
     """Distance t along unit direction(s) v0 to the plane(s) through a with normal n.
 
     All arguments are arrays of shape (..., 3) that broadcast together. Returns
     t > 0 where the ray meets the plane and +inf where it does not (behind the
-    origin, or parallel).
+    origin, or parallel). v0 need not have unit length (t is then measured in
+    units of v0).
 
     >>> float(plane_t(np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]),
     ...               np.zeros(3), np.array([0.0, 0.0, 1.0])))
     2.0
     """
-    num = dot(a - p0, n)
+    if method == "difference":
+        num = dot(a - p0, n)
+    elif method == "textbook":
+        num = dot(a, n) - dot(p0, n)
+    else:
+        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     den = dot(v0, n)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = num / den
@@ -65,7 +78,8 @@ def derive_t():
     """Solve (p0 + t v0) . n = 0 for t with sympy.
 
     Returns a dict: the `equation` (a sympy Eq), the solution `t` and, for the
-    plane through a point a, `t_point` solving (p0 + t v0 - a) . n = 0.
+    plane through a point a, `t_point` solving (p0 + t v0 - a) . n = 0, and
+    `check_difference`, (a - p0) . n - (a . n - p0 . n), which is 0.
 
     >>> derive_t()["t"]
     (-n_x*p0_x - n_y*p0_y - n_z*p0_z)/(n_x*v0_x + n_y*v0_y + n_z*v0_z)
@@ -80,5 +94,8 @@ def derive_t():
     equation = sp.Eq((p0 + t * v0).dot(n), 0)
     (t_origin,) = sp.solve(equation, t)
     (t_point,) = sp.solve(sp.Eq((p0 + t * v0 - a).dot(n), 0), t)
+    # The two numerators of `plane_t` agree in exact arithmetic.
+    check_difference = sp.expand((a - p0).dot(n) - (a.dot(n) - p0.dot(n)))
     return {"equation": equation, "t": t_origin, "t_point": t_point,
+            "check_difference": check_difference,
             "symbols": {"t": t, "p0": p0, "v0": v0, "n": n, "a": a}}

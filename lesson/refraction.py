@@ -14,6 +14,13 @@ whatever makes the result a unit vector:
 When eta^2 sin_i^2 > 1 there is no real cos_t: total internal reflection.
 We take sin_i^2 = |v_t|^2 rather than 1 - cos_i^2, which loses every digit of a
 near-normal ray's small sine to cancellation.
+
+`snell(..., method="angles")` is the route a student writes first, for
+comparison: theta_i = acos(cos_i), theta_t = asin(eta sin theta_i), and
+v1 = sin theta_t (v_t / sin theta_i) - cos theta_t n. acos is ill-conditioned
+next to cos_i = 1 (a change of one rounding unit in cos_i moves theta_i by
+about 1e-8 rad), so near-normal rays lose half their digits, and at exactly
+normal incidence v_t / sin theta_i is 0 / 0: a NaN.
 """
 
 import numpy as np
@@ -22,18 +29,25 @@ from . import _validate
 from ._vec import dot, unit
 from .reflection import reflect_unit
 
+METHODS = ("vector", "angles")
 
-def snell(v0, n, eta):
+
+def snell(v0, n, eta, method="vector"):
     """The tracer's kernel: refract unit rows v0 at unit normals n facing them.
 
     Returns (v1, tir): v1 holds the unit refracted direction, or where `tir`
     (total internal reflection) is True the mirror-reflected one, so that v1 is
-    always the direction the light takes.
+    always the direction the light takes. `method="angles"` goes through
+    acos and asin instead (see the module docstring).
 
     >>> v1, tir = snell(np.array([0.6, -0.8, 0.0]), np.array([0.0, 1.0, 0.0]), 1 / 1.5)
     >>> v1.round(4), bool(tir)
     (array([ 0.4   , -0.9165,  0.    ]), False)
     """
+    if method == "angles":
+        return _snell_angles(v0, n, eta)
+    if method != "vector":
+        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     cos_i = -dot(v0, n)
     v_t = v0 + cos_i[..., None] * n
     sin2_t = eta * eta * dot(v_t, v_t)
@@ -47,7 +61,21 @@ def snell(v0, n, eta):
     return unit(v1), tir
 
 
-def refract(v, n, n1, n2):
+def _snell_angles(v0, n, eta):
+    # The angles route: incidence angle, Snell's law on the sines, and the
+    # refracted direction rebuilt from the two angles.
+    cos_i = -dot(v0, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        theta_i = np.arccos(np.clip(cos_i, -1, 1))
+        sin_t = eta * np.sin(theta_i)
+        tir = sin_t >= 1
+        theta_t = np.arcsin(np.minimum(sin_t, 1))
+        tangent = (v0 + cos_i[..., None] * n) / np.sin(theta_i)[..., None]
+        v1 = np.sin(theta_t)[..., None] * tangent - np.cos(theta_t)[..., None] * n
+    return np.where(tir[..., None], reflect_unit(v0, n), v1), tir
+
+
+def refract(v, n, n1, n2, method="vector"):
     """Refract direction v at a surface with normal n, from index n1 into index n2.
 
     v and n need not be unit vectors, and n may face either side. Returns the
@@ -68,7 +96,7 @@ def refract(v, n, n1, n2):
     n2 = _validate.positive(n2, "n2", v.dtype)
     if v @ n > 0:  # face the normal towards the incoming ray
         n = -n
-    v1, tir = snell(v, n, n1 / n2)
+    v1, tir = snell(v, n, n1 / n2, method)
     return None if tir else v1
 
 
@@ -79,8 +107,10 @@ def derive_snell():
     v0 = (sin_i, -cos_i). Returns a dict of sympy objects: the vector formula
     `v1` in 3-D symbols (v0, n, eta, with cos_i = -v0 . n), `cos_t`, the
     `tir_condition` (no real cos_t) and the `critical` sine, and checks that
-    simplify to zero: `check_snell` (n1 sin_i - n2 sin_t) and `check_unit`
-    (|v1|^2 - 1).
+    simplify to zero: `check_snell` (n1 sin_i - n2 sin_t), `check_unit`
+    (|v1|^2 - 1), `check_angles` (the angles route's v1 minus the vector
+    form's, the zero vector) and `check_sin2` (|v_t|^2 - (1 - cos_i^2) for
+    unit v0 and n).
 
     >>> d = derive_snell()
     >>> d["check_snell"], d["check_unit"], d["critical"]
@@ -107,11 +137,22 @@ def derive_snell():
     v1 = eta_s * (v0 + cos_i3 * n) - sp.sqrt(1 - eta_s**2 * (1 - cos_i3**2)) * n
     s = sp.Symbol("s", positive=True)
     (critical,) = sp.solve(sp.Eq(1 - eta**2 * s**2, 0), s)
+    # The angles route, theta_t = asin(eta sin theta_i), gives the same v1:
+    # its tangential part sin theta_t (v_t / sin theta_i) and normal part
+    # -cos theta_t n match the vector form's eta v_t and -cos_t n.
+    theta_t = sp.asin(eta * sin_i)
+    v1_angles = sp.sin(theta_t) * v_t / sin_i - sp.cos(theta_t) * n_2d
+    check_angles = sp.simplify(v1_angles - v1_2d)
+    # sin_i^2 from |v_t|^2 equals 1 - cos_i^2 for a unit v0 and unit n.
+    v_t3 = v0 + cos_i3 * n
+    unit_v0_n = {v0[2]: sp.sqrt(1 - v0[0]**2 - v0[1]**2), n[2]: sp.sqrt(1 - n[0]**2 - n[1]**2)}
+    check_sin2 = sp.simplify((v_t3.dot(v_t3) - (1 - cos_i3**2)).subs(unit_v0_n))
     return {
         "v1": v1, "cos_t": cos_t, "v1_plane": v1_2d,
         "tir_condition": sp.Gt(eta**2 * sin_i**2, 1),
         "critical": critical,
         "check_snell": sp.simplify(n1 * sin_i - n2 * sin_t),
         "check_unit": sp.simplify(v1_2d.dot(v1_2d) - 1),
+        "v1_angles": v1_angles, "check_angles": check_angles, "check_sin2": check_sin2,
         "symbols": {"v0": v0, "n": n, "eta": eta_s, "n1": n1, "n2": n2, "theta_i": theta_i},
     }

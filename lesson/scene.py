@@ -27,7 +27,15 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     Where it fails: two different surfaces closer together than delta
     (~1e-14 of the scene's size), and non-convex curved surfaces (none here).
 "offset" moves the new origin off the surface along the normal, by a bound on
-    the rounding error of p1 (pbrt-v4's approach), and tests every surface.
+    the rounding error of p1 (pbrt-v4's OffsetRayOrigin), and tests every
+    surface. Each coordinate of p1 = o + t v0 is off by at most
+    gamma(OFFSET_ULPS) (|p1| + |o| + size of the scene), gamma(k) = k u / (1 - k u)
+    and u the unit roundoff; the new origin is p1 + (|n| . error) n on the side
+    v1 leaves into, each coordinate then rounded one float further away so that
+    the rounding of the sum cannot undo the offset. Where it fails: a kernel
+    whose error exceeds the bound (the textbook sphere far away), and, while the
+    tracer does not pass `o` to `_spawn`, a first segment from an eye much
+    farther from the origin than the scene is large.
 "t_min" accepts only t > t_min (1e-9 by default) for every surface, as Ray
     Tracing in One Weekend does with its 0.001: simple, but the rounding of p1
     grows with the coordinates, so a fixed t_min fails far from the origin.
@@ -47,6 +55,10 @@ SPAWN = ("exclude", "offset", "t_min")
 # delta = SPAWN_ULPS * eps * (size of the scene): a few dozen rounding units of
 # the largest coordinate, more than the error of any p1 or plane distance.
 SPAWN_ULPS = 64
+# "offset": the error bound of a hit point is gamma(OFFSET_ULPS) times the
+# magnitudes involved; the kernels' errors measured in tests/test_robustness.py
+# stay below a quarter of it.
+OFFSET_ULPS = 64
 
 
 @dataclass(frozen=True)
@@ -229,17 +241,31 @@ class Scene:
             d = v1
         return records
 
-    def _spawn(self, point, v0, v1, n):
-        """The origin of the next segment (see the module's docstring)."""
+    def _spawn(self, point, v0, v1, n, o=None):
+        """The origin of the next segment (see the module's docstring); o, if
+        given, the origin of the segment that ended at `point`."""
         if self.spawn == "t_min":
             return point
-        scale = np.maximum(np.max(np.abs(point), axis=-1), self.extent)
-        delta = (SPAWN_ULPS * np.finfo(point.dtype).eps * scale)[:, None]
+        dtype = point.dtype
         if self.spawn == "exclude":
+            scale = np.maximum(np.max(np.abs(point), axis=-1), dtype.type(self.extent))
+            delta = (SPAWN_ULPS * np.finfo(dtype).eps * scale)[:, None]
             return point - delta * v0
-        # "offset": to the side of the surface that v1 leaves into.
-        side = np.where(dot(v1, n) > 0, 1, -1)[:, None]
-        return point + side * delta * n
+        # "offset": bound the rounding error of p1 = o + t v0 ...
+        u = np.finfo(dtype).eps / 2
+        gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
+        bound = np.max(np.abs(point), axis=-1) + dtype.type(self.extent)
+        if o is not None:
+            bound = bound + np.max(np.abs(o), axis=-1)
+        error = (gamma * bound).astype(dtype)
+        # ... project it onto the normal, step that far to the side v1 leaves into,
+        d = error * np.sum(np.abs(n), axis=-1)
+        side = np.where(dot(v1, n) > 0, 1, -1).astype(dtype)
+        offset = (side * d)[:, None] * n
+        po = point + offset
+        # ... and round each coordinate one float further from p1.
+        away = np.where(offset > 0, np.inf, np.where(offset < 0, -np.inf, po))
+        return np.nextafter(po, away.astype(dtype))
 
 
 def _bounces(max_bounces):
@@ -257,6 +283,9 @@ class _Group:
         self.index = np.array(index)
         self.method = method
         self._cache = {}
+        # member[k]: object k is in this group (the extra last entry: "no object").
+        self.member = np.zeros(len(objects) + 1, dtype=bool)
+        self.member[self.index] = True
 
     def arrays(self, dtype):
         """The group's parameters in the rays' dtype (float32 rays stay float32)."""
@@ -266,6 +295,10 @@ class _Group:
 
     def nearest(self, o, d, own, last, inward, t_min):
         """(t, j): each ray's nearest hit in this group, j its index in the group."""
+        if own is not None:
+            # `own` is an index into the group of the object just left: keep it
+            # only for rays that left an object of this group.
+            own = np.where(self.member[last], own, -1)
         t = self.all_t(o[:, None], d[:, None], own, inward, t_min)
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j

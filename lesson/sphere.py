@@ -16,7 +16,12 @@ stable    q = -(b + sign(b) sqrt(disc)) / 2, roots q / a and c0 / q: no
 robust    the stable roots, with the discriminant computed from the distance l
           of the centre to the ray: disc / (4 a) = r^2 - |f - (f . v0) v0 / a|^2,
           (Ray Tracing Gems, ch. 7; pbrt-v4's sphere does the same), and the hit
-          point projected back onto the sphere.
+          point built from the centre: p1 - center = l -+ h v0 with
+          h = sqrt((r^2 - |l|^2) / a), a vector of length r computed without
+          subtracting the (possibly huge) distances p0 + t v0 - center. pbrt-v4
+          projects p0 + t v0 back onto the sphere instead; that keeps the point
+          on the sphere but not its direction from the centre, so the normal of
+          a small sphere far away would keep the error of its distance.
 
 A discriminant <= 0 (a miss, or a tangent ray that only grazes the sphere) is a
 miss. The first root t1 > 0 is the hit from outside; if t1 <= 0 < t2 the ray
@@ -76,12 +81,35 @@ def first_root(t1, t2, t_min=0):
 
 
 def sphere_point(p0, v0, t, center, r, method="robust"):
-    """The hit point p0 + t v0, projected back onto the sphere by the robust method."""
-    point = p0 + t[..., None] * v0 if np.ndim(t) else p0 + t * v0
+    """The hit point p0 + t v0; the robust method builds it as center + `sphere_offset`."""
     if method == "robust":
-        rel = point - center
-        point = center + rel * (r / np.sqrt(dot(rel, rel)))[..., None]
-    return point
+        return center + sphere_offset(p0, v0, t, center, r)
+    return p0 + t[..., None] * v0 if np.ndim(t) else p0 + t * v0
+
+
+def sphere_offset(p0, v0, t, center, r):
+    """The hit point relative to the centre, p1 - center, of length r, for the root t.
+
+    With f = p0 - center, m = f . v0 / a and l = f - m v0 (the centre's
+    perpendicular to the ray), the roots are t = -m -+ h, h = sqrt((r^2 - l.l) / a),
+    so p1 - center = l -+ h v0: the near root takes -, the far root +. Nothing
+    of the size of |f| is subtracted, so a sphere of radius 1 at 1e8 gets its
+    normal to full precision (p0 + t v0 - center would lose 8 digits).
+
+    >>> sphere_offset(np.array([0.6, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1e8 - 0.8,
+    ...               np.array([0.0, 0.0, 1e8]), 1.0).round(12).tolist()
+    [0.6, 0.0, -0.8]
+    """
+    f = p0 - center
+    a = dot(v0, v0)
+    m = dot(f, v0) / a
+    l = f - m[..., None] * v0
+    h = np.sqrt(np.maximum(r * r - dot(l, l), 0) / a)
+    # Which root is t? The one it is closer to; when the two round to the same
+    # float (h below the resolution of t), the near one if p0 is outside.
+    d_near, d_far = np.abs(t - (-m - h)), np.abs(t - (-m + h))
+    near = (d_near < d_far) | ((d_near == d_far) & (dot(f, f) > r * r))
+    return l + np.where(near, -h, h)[..., None] * v0
 
 
 def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
@@ -106,7 +134,7 @@ def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
     if not np.isfinite(t):
         return None
     point = sphere_point(p0, v0, t, center, r, method)
-    rel = point - center
+    rel = sphere_offset(p0, v0, t, center, r) if method == "robust" else point - center
     return make_hit(p0, v0, t, rel / np.sqrt(rel @ rel), point=point)
 
 

@@ -21,10 +21,12 @@ class Plane:
     """
 
     kind = "plane"
-    method = None
     glass = None
 
-    def __init__(self, point, normal):
+    def __init__(self, point, normal, method="difference"):
+        if method not in plane.METHODS:
+            raise _validate.InputError(f"method must be one of {plane.METHODS}, got {method!r}")
+        self.method = method
         self.point = _validate.vectors(point, "point", dtype=np.float64)
         self.normal = _validate.directions(normal, "normal", dtype=np.float64)
         for name, a in (("point", self.point), ("normal", self.normal)):
@@ -33,7 +35,7 @@ class Plane:
 
     def intersect(self, p0, v0):
         p0, v0 = _one_ray(p0, v0)
-        t = plane.plane_t(p0, v0, self.point, self.normal)
+        t = plane.plane_t(p0, v0, self.point, self.normal, self.method)
         return make_hit(p0, v0, t, self.normal) if np.isfinite(t) else None
 
     def extent(self):

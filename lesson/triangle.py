@@ -32,11 +32,17 @@ METHODS = ("solve", "moller-trumbore", "watertight")
 MT_EPSILON = 1e-6  # the 1997 paper's EPSILON
 
 
-def triangle_hits(p0, v0, q1, e1, e2, method="watertight"):
+def triangle_hits(p0, v0, q1, e1, e2, method="watertight", q2=None, q3=None):
     """(t1, t2, t3) for rays p0 + t1 v0 against triangles q1 + t2 e1 + t3 e2.
 
     Rays are arrays of shape (..., 3), triangles broadcast against them.
-    t1 is +inf (and t2, t3 are 0) where the ray misses.
+    t1 is +inf (and t2, t3 are 0) where the ray misses. v0 need not have unit
+    length (t1 is then measured in units of v0).
+
+    Pass the vertices q2 = q1 + e1 and q3 = q1 + e2 as well when you have them:
+    the watertight method then works from the vertices themselves. Rebuilt as
+    q1 + e1, a vertex is rounded differently in each triangle that shares it,
+    and rays can slip through the seam between them.
 
     >>> t1, t2, t3 = triangle_hits(np.array([0.2, 0.3, 1.0]), np.array([0.0, 0.0, -1.0]),
     ...     np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
@@ -44,7 +50,8 @@ def triangle_hits(p0, v0, q1, e1, e2, method="watertight"):
     [1.0, 0.2, 0.3]
     """
     if method == "watertight":
-        t1, t2, t3, hit = _watertight(p0, v0, q1, e1, e2)
+        t1, t2, t3, hit = _watertight(p0, v0, q1, q1 + e1 if q2 is None else q2,
+                                      q1 + e2 if q3 is None else q3)
     elif method == "moller-trumbore":
         t1, t2, t3, hit = _moller_trumbore(p0, v0, q1, e1, e2)
     elif method == "solve":
@@ -85,9 +92,11 @@ def _solve(p0, v0, q1, e1, e2):
     return t1, t2, t3, ~singular & _inside(t2, t3)
 
 
-def _watertight(p0, v0, q1, e1, e2):
-    # Translate the vertices so that the ray starts at the origin.
-    a, b, c = q1 - p0, q1 + e1 - p0, q1 + e2 - p0
+def _watertight(p0, v0, q1, q2, q3):
+    # Translate the vertices so that the ray starts at the origin. Each vertex
+    # is translated on its own, so a vertex shared by two triangles gives the
+    # same numbers in both: that is what makes the method watertight.
+    a, b, c = q1 - p0, q2 - p0, q3 - p0
     # Permute axes so that z is v0's largest component; swap x and y when it is
     # negative, so that the winding (and the sign of det) is kept. Rays fall
     # into at most six permutations: work through them one at a time.
@@ -173,7 +182,7 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
         if a.ndim != 1:
             raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
     n = triangle_normal(q1, q2, q3)
-    t1, t2, t3 = triangle_hits(p0, v0, q1, q2 - q1, q3 - q1, method)
+    t1, t2, t3 = triangle_hits(p0, v0, q1, q2 - q1, q3 - q1, method, q2=q2, q3=q3)
     if not np.isfinite(t1):
         return None
     return make_hit(p0, v0, t1, n, barycentric=(float(t2), float(t3)))
