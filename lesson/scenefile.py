@@ -72,6 +72,9 @@ def parse_scene(data, name="scene"):
     ray = data["ray"]
     if not isinstance(ray, dict) or set(ray) != {"p0", "v0"}:
         raise SceneFileError(f"{name}: 'ray' must be an object with exactly 'p0' and 'v0'")
+    if data.get("methods") is not None and not isinstance(data["methods"], dict):
+        raise SceneFileError(f"{name}: 'methods' must be an object such as "
+                             f"{{\"sphere\": \"robust\"}}, got {data['methods']!r}")
     try:
         scene = Scene(objects, methods=data.get("methods"), spawn=data.get("spawn", "exclude"))
     except (InputError, AttributeError, TypeError) as e:

@@ -62,8 +62,13 @@ class Sphere:
         self.center = _validate.vectors(center, "center", dtype=np.float64)
         if self.center.shape != (3,):
             raise _validate.InputError(f"center must have shape (3,), got {self.center.shape}")
-        self.r = float(_validate.positive(r, "r"))
-        self.glass = None if glass is None else float(_validate.positive(glass, "glass"))
+        r = _validate.positive(r, "r")
+        glass = None if glass is None else _validate.positive(glass, "glass")
+        for name, a in (("r", r), ("glass", glass)):
+            if a is not None and a.ndim:
+                raise _validate.InputError(f"{name} must be one number, got shape {a.shape}")
+        self.r = float(r)
+        self.glass = None if glass is None else float(glass)
         if method not in sphere.METHODS:
             raise _validate.InputError(f"method must be one of {sphere.METHODS}, got {method!r}")
         self.method = method
