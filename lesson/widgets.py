@@ -52,6 +52,18 @@ sphere_panel()       notebook 02_ray_sphere
         v1 = (0.8660, 0.0000, -0.5000)
     or "start = ..." and "miss: the ray does not meet the sphere".
 
+triangle_panel()     notebook 03_ray_triangle
+    "p0 x"   FloatSlider  default 3.0   min 0.0    max 6.0   step 0.05  -> p0_x
+    "p0 y"   FloatSlider  default 2.0   min -1.0   max 6.0   step 0.05  -> p0_y
+    readout: triangle_readout(p0_x, p0_y), the ray from p0 = (p0_x, p0_y, 5)
+    along v0 = (0, 0, -1) and exercise 4's first triangle (1, 0, 0), (5, 2, 3),
+    (3, 5, 3):
+        t = 3.1250
+        p1 = (3.0000, 2.0000, 1.8750)
+        v1 = (-0.7721, -0.5147, 0.3727)
+        (t2, t3) = (0.3750, 0.2500)
+    or "miss: the ray does not meet the triangle".
+
 triangles_panel()    notebook 04_two_triangles
     "bounce" IntSlider    default 4     min 0      max 4     step 1     -> bounce
     readout: triangles_readout(bounce), exercise 4's ray (p0 = (1, 0, -2),
@@ -106,6 +118,7 @@ spheres_panel()      notebook 06_many_spheres
 """
 
 import html
+import re
 from importlib.resources import files
 
 import numpy as np
@@ -178,6 +191,32 @@ def sphere_readout(offset, p0_z):
         return _lines(start=start) + "\nmiss: the ray does not meet the sphere"
     return _lines(start=start, t=fmt_number(hit.t), p1=fmt(hit.point), n=fmt(hit.normal),
                   v1=fmt(hit.direction))
+
+
+TRIANGLE = ((1, 0, 0), (5, 2, 3), (3, 5, 3))  # exercise 4's first triangle
+
+
+def triangle_rays(p0_x, p0_y):
+    """The triangle panel's p0 and v0: from (p0_x, p0_y, 5) straight down."""
+    return np.array([float(p0_x), float(p0_y), 5.0]), np.array([0.0, 0.0, -1.0])
+
+
+def triangle_readout(p0_x, p0_y):
+    """The triangle panel's numbers: t, p1, v1 and the exercise's (t2, t3).
+
+    >>> print(triangle_readout(1.0, 0.0))
+    t = 5.0000
+    p1 = (1.0000, 0.0000, 0.0000)
+    v1 = (-0.7721, -0.5147, 0.3727)
+    (t2, t3) = (0.0000, 0.0000)
+    """
+    from .triangle import intersect_triangle
+
+    hit = intersect_triangle(*triangle_rays(p0_x, p0_y), *TRIANGLE)
+    if hit is None:
+        return "miss: the ray does not meet the triangle"
+    return _lines(t=fmt_number(hit.t), p1=fmt(hit.point), v1=fmt(hit.direction),
+                  **{"(t2, t3)": fmt(hit.barycentric)})
 
 
 # Exercise 4, as the sheet gives it.
@@ -342,6 +381,12 @@ def sphere_picture(offset, p0_z):
     return sphere_figure(*sphere_rays(offset, p0_z))
 
 
+def triangle_picture(p0_x, p0_y):
+    from .plotting import triangle_figure
+
+    return triangle_figure(*triangle_rays(p0_x, p0_y), *TRIANGLE)
+
+
 def triangles_picture(bounce):
     from .plotting import triangles_figure
 
@@ -371,6 +416,9 @@ PANELS = {
     "sphere": ([("offset", "offset", "float", 0.5, -1.2, 1.2, 0.05),
                 ("p0_z", "p0 z", "float", -3.0, -3.0, 3.0, 0.1)],
                sphere_readout, sphere_picture),
+    "triangle": ([("p0_x", "p0 x", "float", 3.0, 0.0, 6.0, 0.05),
+                  ("p0_y", "p0 y", "float", 2.0, -1.0, 6.0, 0.05)],
+                 triangle_readout, triangle_picture),
     "triangles": ([("bounce", "bounce", "int", 4, 0, 4, 1)],
                   triangles_readout, triangles_picture),
     "glass": ([("index", "index", "float", 1.5, 0.5, 2.5, 0.01),
@@ -390,6 +438,16 @@ def readout_html(text):
     '<pre class="lesson-readout-text">t = 1.0000</pre>'
     """
     return f'<pre class="lesson-readout-text">{html.escape(text)}</pre>'
+
+
+def html_text(value):
+    """The readout text inside a readout widget's value (the inverse of `readout_html`).
+
+    >>> html_text(readout_html("R < 1"))
+    'R < 1'
+    """
+    inner = re.sub(r"^<pre[^>]*>|</pre>$", "", value)
+    return html.unescape(inner)
 
 
 def defaults(name):
@@ -507,6 +565,11 @@ def plane_panel():
 def sphere_panel():
     """Notebook 02: move the ray sideways (offset) and along its line (p0 z, inside or out)."""
     return _panel("sphere")
+
+
+def triangle_panel():
+    """Notebook 03: move the ray over the triangle, across its edges."""
+    return _panel("triangle")
 
 
 def triangles_panel():

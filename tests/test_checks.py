@@ -1,0 +1,287 @@
+"""The self-checks: right answers pass, wrong ones get "not yet", stubs "not answered yet".
+
+The right answers are the solution notebooks' own code (taken from
+solutions/*.ipynb, so the notebooks and the checks cannot drift apart) and
+lesson's functions; the wrong ones are the mistakes students make: wrong
+formulas, the naive numerics the notebooks warn about, wrong types and shapes,
+exceptions.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lesson
+from lesson import checks
+from lesson.refraction import snell
+from lesson.widgets import search_aim
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def solution(name, function):
+    """The function `function` as defined in solutions/<name>.ipynb."""
+    cells = json.loads((ROOT / "solutions" / f"{name}.ipynb").read_text())["cells"]
+    namespace = {"np": np, "lesson": lesson}
+    for cell in cells:
+        src = "".join(cell["source"])
+        if cell["cell_type"] == "code" and src.startswith(f"def {function}("):
+            exec(src, namespace)
+            return namespace[function]
+    raise LookupError(f"{function} is not defined in {name}")
+
+
+def stub(*args, **kwargs):
+    raise NotImplementedError("your code here")
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+# === Exercise 1 === #
+
+def plane_forgetting_the_sign(p0, v0, n):
+    t = -(p0 @ n) / (v0 @ n)
+    return abs(t), p0 + abs(t) * v0, v0 - 2 * (v0 @ n) * n
+
+
+def plane_with_big_epsilon(p0, v0, n):
+    if abs(v0 @ n) < 1e-3:  # too generous: throws away the footnote's ray
+        return None
+    return solution("01_ray_plane", "hit_plane")(p0, v0, n)
+
+
+def plane_reflection_sign_wrong(p0, v0, n):
+    t = -(p0 @ n) / (v0 @ n)
+    return None if t <= 0 else (t, p0 + t * v0, v0 + 2 * (v0 @ n) * n)
+
+
+@pytest.mark.parametrize("right", [
+    solution("01_ray_plane", "hit_plane"),
+    lesson.intersect_plane,
+    lambda p0, v0, n: (lambda h: None if h is None else (h.t, list(h.point), tuple(h.direction)))(
+        lesson.intersect_plane(p0, v0, n)),
+])
+def test_check_plane_correct(right):
+    feedback = checks.check_plane(right)
+    assert feedback.status == "correct", feedback.message
+    assert feedback.message.startswith("correct:")
+
+
+@pytest.mark.parametrize("wrong, label", [
+    (plane_forgetting_the_sign, "ray pointing away"),
+    (plane_with_big_epsilon, "small v0 . n (the footnote)"),
+    (plane_reflection_sign_wrong, "ordinary"),
+    (lambda p0, v0, n: "a string", "ordinary"),
+    (lambda p0, v0, n: (1.0, [0, 0], [0, 0, 1]), "ordinary"),        # p1 of the wrong shape
+    (lambda p0, v0, n: (float("nan"), p0, v0), "ordinary"),         # NaN
+    (lambda p0, v0, n: 1 / 0, "ordinary"),                          # raises
+    (lambda p0: None, "ordinary"),                                  # wrong signature
+])
+def test_check_plane_not_yet(wrong, label):
+    feedback = checks.check_plane(wrong)
+    assert feedback.status == "not yet"
+    assert feedback.case == label
+    lines = feedback.message.splitlines()
+    assert lines[0].startswith("not yet: case ")
+    assert any(x.strip().startswith("input:") for x in lines)
+    assert any(x.strip().startswith("expected:") for x in lines)
+    assert any(x.strip().startswith("hint:") for x in lines)
+
+
+def test_checks_say_not_answered_yet_for_the_stub():
+    for check in (checks.check_plane, checks.check_reflect, checks.check_sphere,
+                  checks.check_triangle, checks.check_bounces, checks.check_refract,
+                  checks.check_schlick, checks.check_aim):
+        feedback = check(stub)
+        assert feedback.status == "not answered yet", check.__name__
+        assert feedback.message.startswith("not answered yet:")
+
+
+def test_check_is_not_a_function():
+    assert checks.check_plane(None).status == "not yet"
+    assert checks.check_plane(3.0).status == "not yet"
+
+
+def test_check_reflect():
+    assert checks.check_reflect(solution("01_ray_plane", "reflect_dir")).status == "correct"
+    assert checks.check_reflect(lambda v0, n: v0 - (v0 @ n) * n).status == "not yet"
+    assert checks.check_reflect(lambda v0, n: -v0).status == "not yet"
+    assert checks.check_reflect(lambda v0, n: np.zeros(4)).status == "not yet"
+
+
+def test_student_code_cannot_spoil_the_next_case():
+    def mutating(v0, n):
+        v0 -= 2 * (v0 @ n) * n  # in place: changes the caller's array
+        return v0
+    assert checks.check_reflect(mutating).status == "correct"
+
+
+# === Exercise 2 === #
+
+def sphere_textbook(p0, v0, r):
+    a, b, c = v0 @ v0, 2 * (v0 @ p0), p0 @ p0 - r * r
+    disc = b * b - 4 * a * c
+    if disc <= 0:
+        return None
+    t1, t2 = (-b - np.sqrt(disc)) / (2 * a), (-b + np.sqrt(disc)) / (2 * a)
+    t = t1 if t1 > 0 else t2
+    if t <= 0:
+        return None
+    p1 = p0 + t * v0
+    n = p1 / np.linalg.norm(p1)
+    return t, p1, v0 - 2 * (v0 @ n) * n
+
+
+def sphere_smaller_root_always(p0, v0, r):
+    a, b, c = v0 @ v0, 2 * (v0 @ p0), p0 @ p0 - r * r
+    disc = b * b - 4 * a * c
+    if disc <= 0:
+        return None
+    t = (-b - np.sqrt(disc)) / (2 * a)
+    if t <= 0:
+        return None  # forgets the ray that starts inside
+    p1 = p0 + t * v0
+    n = p1 / np.linalg.norm(p1)
+    return t, p1, v0 - 2 * (v0 @ n) * n
+
+
+def test_check_sphere():
+    assert checks.check_sphere(solution("02_ray_sphere", "hit_sphere")).status == "correct"
+    assert checks.check_sphere(
+        lambda p0, v0, r: lesson.intersect_sphere(p0, v0, r)).status == "correct"
+    textbook = checks.check_sphere(sphere_textbook)
+    assert textbook.status == "not yet" and textbook.case == "far, small sphere"
+    assert "closest approach" in textbook.message
+    inside = checks.check_sphere(sphere_smaller_root_always)
+    assert inside.status == "not yet" and inside.case == "starting inside"
+    assert checks.check_sphere(lambda p0, v0, r: None).status == "not yet"
+
+
+# === Exercise 3 === #
+
+def triangle_mt_epsilon(p0, v0, q1, q2, q3):
+    return lesson.intersect_triangle(p0, v0, q1, q2, q3, method="moller-trumbore")
+
+
+def triangle_solve_raises(p0, v0, q1, q2, q3):
+    e1, e2 = q2 - q1, q3 - q1
+    t1, t2, t3 = np.linalg.solve(np.column_stack([v0, -e1, -e2]), q1 - p0)  # singular: raises
+    if t1 <= 0 or t2 < 0 or t3 < 0 or t2 + t3 > 1:
+        return None
+    n = _unit(np.cross(e1, e2))
+    return t1, p0 + t1 * v0, v0 - 2 * (v0 @ n) * n
+
+
+def triangle_strict_edges(p0, v0, q1, q2, q3):
+    hit = lesson.intersect_triangle(p0, v0, q1, q2, q3)
+    if hit is None or min(*hit.barycentric, 1 - sum(hit.barycentric)) <= 0:
+        return None
+    return hit
+
+
+def test_check_triangle():
+    assert checks.check_triangle(solution("03_ray_triangle", "hit_triangle")).status == "correct"
+    assert checks.check_triangle(lesson.intersect_triangle).status == "correct"
+    mt = checks.check_triangle(triangle_mt_epsilon)
+    assert mt.status == "not yet" and mt.case == "a tiny triangle"
+    solve = checks.check_triangle(triangle_solve_raises)
+    assert solve.status == "not yet" and solve.case == "parallel, in the plane"
+    assert "LinAlgError" in solve.message
+    edges = checks.check_triangle(triangle_strict_edges)
+    assert edges.status == "not yet" and edges.case == "on an edge"
+
+
+# === Exercise 4 === #
+
+def bounces_naive(triangles, p0, v0):
+    sequence = []
+    for _ in range(100):
+        nearest = None
+        for k, q in enumerate(triangles):  # does not leave out the triangle just hit
+            hit = lesson.intersect_triangle(p0, v0, *q)
+            if hit is not None and (nearest is None or hit.t < nearest[1].t):
+                nearest = (k, hit)
+        if nearest is None:
+            break
+        sequence.append(nearest[0] + 1)
+        p0, v0 = nearest[1].point, nearest[1].direction
+    return sequence
+
+
+def test_check_bounces():
+    assert checks.check_bounces(solution("04_two_triangles", "bounce_sequence")).status == "correct"
+    naive = checks.check_bounces(bounces_naive)
+    assert naive.status == "not yet" and naive.case == "exercise 4"
+    # The published answer is not given away by the feedback.
+    for wrong in (bounces_naive, lambda triangles, p0, v0: [2, 1, 2, 1],
+                  lambda triangles, p0, v0: [1, 2]):
+        message = checks.check_bounces(wrong).message
+        assert "[1, 2, 1, 2]" not in message and "expected" not in message
+    counted_from_zero = checks.check_bounces(
+        lambda triangles, p0, v0: [k - 1 for k in
+                                   solution("04_two_triangles", "bounce_sequence")(triangles, p0, v0)])
+    assert counted_from_zero.status == "not yet" and "from 1" in counted_from_zero.message
+    assert checks.check_bounces(lambda triangles, p0, v0: 4).status == "not yet"
+
+
+# === Exercise 5 === #
+
+def refract_ignoring_tir(v0, n, eta):
+    cos_i = -(v0 @ n)
+    return eta * v0 + (eta * cos_i - np.sqrt(1 - eta**2 * (1 - cos_i**2))) * n
+
+
+def refract_eta_upside_down(v0, n, eta):
+    return solution("05_glass_sphere", "refract_dir")(v0, n, 1 / eta)
+
+
+def test_check_refract():
+    assert checks.check_refract(solution("05_glass_sphere", "refract_dir")).status == "correct"
+    assert checks.check_refract(
+        lambda v0, n, eta: None if snell(v0, n, eta)[1] else snell(v0, n, eta)[0]
+    ).status == "correct"
+    tir = checks.check_refract(refract_ignoring_tir)
+    assert tir.status == "not yet" and tir.case == "total internal reflection"
+    assert checks.check_refract(refract_eta_upside_down).status == "not yet"
+
+
+def schlick_with_cos_i(cos_i, n1, n2):
+    r0 = ((n1 - n2) / (n1 + n2)) ** 2
+    return r0 + (1 - r0) * (1 - cos_i) ** 5
+
+
+def test_check_schlick():
+    assert checks.check_schlick(solution("05_glass_sphere", "schlick_R")).status == "correct"
+    assert checks.check_schlick(lesson.schlick).status == "correct"
+    naive = checks.check_schlick(schlick_with_cos_i)
+    assert naive.status == "not yet" and naive.case == "from glass into air"
+    assert "cos_t" in naive.message
+    assert checks.check_schlick(lesson.fresnel).status == "not yet"  # exact is not Schlick
+    assert checks.check_schlick(lambda cos_i, n1, n2: [0.04, 0.04]).status == "not yet"
+
+
+# === Exercise 6 === #
+
+def test_check_aim():
+    assert checks.check_aim(solution("06_many_spheres", "find_aim")).status == "correct"
+    assert checks.check_aim(
+        lambda scene, p0: np.array([*search_aim(scene, p0)[:2], -1.0])).status == "correct"
+    straight_down = checks.check_aim(lambda scene, p0: np.array([0.0, 0.0, -1.0]))
+    assert straight_down.status == "not yet"
+    assert "at least 2" in straight_down.message
+    assert checks.check_aim(lambda scene, p0: np.zeros(3)).status == "not yet"
+    assert checks.check_aim(lambda scene, p0: [1, 2]).status == "not yet"
+    # Three bounces off each sphere are more than this aim achieves.
+    assert checks.check_aim(solution("06_many_spheres", "find_aim"), min_each=50).status == "not yet"
+
+
+def test_feedback_repr_is_the_message():
+    feedback = checks.check_reflect(lambda v0, n: v0)
+    assert repr(feedback) == feedback.message
+    assert not feedback
+    assert checks.check_reflect(solution("01_ray_plane", "reflect_dir"))
