@@ -253,3 +253,26 @@ def test_panels_fall_back_to_a_static_picture_without_ipywidgets(monkeypatch, ca
     out = capsys.readouterr().out
     assert widgets.glass_readout(**widgets.defaults("glass")) in out
     assert "install ipywidgets" in out
+
+
+def test_panel_in_a_kernel_draws_into_its_output_and_follows_the_slider():
+    # A real kernel, as in the notebook: the inline picture lands in the Output
+    # widget (nbclient records the widget state), the readout follows the slider.
+    nbclient = pytest.importorskip("nbclient")
+    from nbformat.v4 import new_code_cell, new_notebook
+
+    nb = new_notebook(cells=[
+        new_code_cell("%matplotlib inline\nfrom lesson import widgets\n"
+                      "panel = widgets.glass_panel()\npanel"),
+        new_code_cell("panel.set(index=1.8, impact=0.95)\n"
+                      "print(widgets.html_text(panel.readout.value))")])
+    nbclient.NotebookClient(nb, timeout=60, kernel_name="python3").execute()
+    state = nb.metadata.widgets["application/vnd.jupyter.widget-state+json"]["state"]
+    outputs = [m["state"]["outputs"] for m in state.values() if m["model_name"] == "OutputModel"]
+    assert len(outputs) == 1 and any("image/png" in o.get("data", {}) for o in outputs[0])
+    readouts = [m["state"] for m in state.values() if m["model_name"] == "HTMLModel"
+                and "lesson-readout" in m["state"]["_dom_classes"]]
+    assert len(readouts) == 1
+    expected = widgets.glass_readout(1.8, 0.95)
+    assert widgets.html_text(readouts[0]["value"]) == expected
+    assert "".join(nb.cells[1].outputs[0]["text"]) == expected + "\n"
