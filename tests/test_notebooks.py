@@ -129,3 +129,54 @@ def test_widget_notebook_without_ipywidgets_shows_the_static_picture(name, no_ip
         assert "application/vnd.jupyter.widget-view+json" not in kinds
         assert "install ipywidgets" in _text(cell)
         assert re.search(r"^\w[\w .()]* = ", _text(cell), re.M)  # the readout's lines
+
+
+def _nb(*cells):
+    return {"cells": list(cells), "metadata": {"kernelspec": {"name": "python3"},
+                                               "widgets": {"state": {}}},
+            "nbformat": 4, "nbformat_minor": 5}
+
+
+def test_generator_replaces_regions_keeps_the_rest_and_clears_outputs():
+    code = {"cell_type": "code", "metadata": {}, "execution_count": 3,
+            "outputs": [{"output_type": "stream", "name": "stdout", "text": "4\n"}],
+            "source": ["def f(x):\n", "    '''Twice x.'''\n", "    # BEGIN SOLUTION\n",
+                       "    y = 2 * x\n", "    return y\n", "    # END SOLUTION\n", "\n",
+                       "# BEGIN SOLUTION: answer = None\n", "answer = f(2)\n", "# END SOLUTION"]}
+    prose = {"cell_type": "markdown", "metadata": {"tags": ["solution"]}, "source": ["It is 4."]}
+    check = {"cell_type": "code", "metadata": {}, "execution_count": 4, "outputs": [],
+             "source": ["checks.check_f(f)"]}
+    out = student.student_notebook(_nb(code, prose, check))
+    assert "".join(out["cells"][0]["source"]) == (
+        "def f(x):\n    '''Twice x.'''\n    # YOUR CODE HERE\n"
+        '    raise NotImplementedError("your code here")\n\n# YOUR CODE HERE\nanswer = None')
+    assert out["cells"][0]["outputs"] == [] and out["cells"][0]["execution_count"] is None
+    assert "".join(out["cells"][1]["source"]) == student.MARKDOWN_STUB
+    assert out["cells"][2]["source"] == ["checks.check_f(f)"]
+    assert "widgets" not in out["metadata"] and out["metadata"]["kernelspec"]["name"] == "python3"
+
+
+@pytest.mark.parametrize("source", [
+    "# BEGIN SOLUTION\nx = 1",                                       # never closed
+    "x = 1\n# END SOLUTION",                                         # never opened
+    "# BEGIN SOLUTION\n# BEGIN SOLUTION\nx = 1\n# END SOLUTION",     # nested
+])
+def test_generator_rejects_unbalanced_markers(source):
+    with pytest.raises(student.MarkerError):
+        student.strip_solutions(source)
+
+
+def test_generator_check_mode_reports_a_stale_notebook(tmp_path):
+    solutions, notebooks = tmp_path / "solutions", tmp_path / "notebooks"
+    solutions.mkdir()
+    notebooks.mkdir()
+    source = ROOT / "solutions" / "01_ray_plane.ipynb"
+    (solutions / source.name).write_text(source.read_text())
+    args = ["--solutions", str(solutions), "--notebooks", str(notebooks)]
+    assert student.main(args + ["--check"]) == 1       # missing
+    assert student.main(args) == 0
+    assert student.main(args + ["--check"]) == 0
+    assert (notebooks / source.name).read_text() == \
+        (ROOT / "notebooks" / source.name).read_text()
+    (notebooks / "99_extra.ipynb").write_text("{}")
+    assert student.main(args + ["--check"]) == 1       # not made from a solution
