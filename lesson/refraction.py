@@ -44,6 +44,8 @@ def snell(v0, n, eta, method="vector"):
     >>> v1.round(4), bool(tir)
     (array([ 0.4   , -0.9165,  0.    ]), False)
     """
+    # eta is one number or one per ray, in the rays' dtype (float32 stays float32).
+    eta = np.asarray(eta, dtype=v0.dtype)
     if method == "angles":
         return _snell_angles(v0, n, eta)
     if method != "vector":
@@ -56,7 +58,7 @@ def snell(v0, n, eta, method="vector"):
     tir = sin2_t >= 1
     cos_t = np.sqrt(np.maximum(1 - sin2_t, 0))
     # eta is one number or one per ray: give it the rows' shape.
-    v1 = np.asarray(eta)[..., None] * v_t - cos_t[..., None] * n
+    v1 = eta[..., None] * v_t - cos_t[..., None] * n
     v1 = np.where(tir[..., None], reflect_unit(v0, n), v1)
     return unit(v1), tir
 

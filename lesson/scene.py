@@ -25,15 +25,17 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     few units in the last place of the scene's coordinates, so that it lies
     on the side of them the light came from.
     Where it fails: two different surfaces closer together than delta
-    (~1e-14 of the scene's size), and non-convex curved surfaces (none here).
+    (~4e-15 of the scene's size), and non-convex curved surfaces (none here).
 "offset" moves the new origin off the surface along the normal, by a bound on
     the rounding error of p1 (pbrt-v4's OffsetRayOrigin), and tests every
     surface. Each coordinate of p1 = o + t v0 is off by at most
     gamma(OFFSET_ULPS) (|p1| + |o| + size of the scene), gamma(k) = k u / (1 - k u)
     and u the unit roundoff; the new origin is p1 + (|n| . error) n on the side
     v1 leaves into, each coordinate then rounded one float further away so that
-    the rounding of the sum cannot undo the offset. Where it fails: a kernel
-    whose error exceeds the bound (the textbook sphere far away), and, while the
+    the rounding of the sum cannot undo the offset. Where it fails: at a
+    concave seam (a corner reflector hit next to its edges), where p1 lies
+    within rounding of the neighbouring mirror and may be behind it; a kernel
+    whose error exceeds the bound (the textbook sphere far away); and, while the
     tracer does not pass `o` to `_spawn`, a first segment from an eye much
     farther from the origin than the scene is large.
 "t_min" accepts only t > t_min (1e-9 by default) for every surface, as Ray
@@ -52,13 +54,16 @@ from .reflection import reflect_unit
 
 EVENTS = ("reflect", "refract", "tir")
 SPAWN = ("exclude", "offset", "t_min")
-# delta = SPAWN_ULPS * eps * (size of the scene): a few dozen rounding units of
-# the largest coordinate, more than the error of any p1 or plane distance.
-SPAWN_ULPS = 64
+# delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
+# largest coordinate than the error of any p1 or plane distance. Measured
+# (lesson.report, corner cube aimed at its seams): 2 loses rays, 4 and up
+# return every one. Each bounce shifts the path by up to delta, so a larger
+# value costs accuracy over long paths (1000 bounces in a mirror sphere: the
+# angle drifts by ~1.3e-13 per unit of SPAWN_ULPS); 16 keeps a factor 8 margin.
+SPAWN_ULPS = 16
 # "offset": the error bound of a hit point is gamma(OFFSET_ULPS) times the
-# magnitudes involved; the kernels' errors measured in tests/test_robustness.py
-# stay below a quarter of it.
-OFFSET_ULPS = 64
+# magnitudes involved (see the module docstring).
+OFFSET_ULPS = 16
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,9 @@ def derive_quadratic():
     from the quadratic formula, and three identities that simplify to zero:
     `check_expansion` (the polynomial equals the expanded sphere equation),
     `check_vieta` (the stable roots q/a and c/q have the textbook sum and product)
-    and `check_discriminant` (b^2 - 4ac = 4a (r^2 - |l|^2), l = f - (f.v0/a) v0).
+    and `check_discriminant` (b^2 - 4ac = 4a (r^2 - |l|^2), l = f - (f.v0/a) v0),
+    and `check_offset`, three zeros for `sphere_offset`: the near root is -m - h,
+    the hit point is l - h v0 and that has length r.
 
     >>> d = derive_quadratic()
     >>> d["a"], d["check_expansion"], d["check_vieta"], d["check_discriminant"]
@@ -166,11 +168,19 @@ def derive_quadratic():
     vieta = (sp.simplify(q / a + c / q - (roots[0] + roots[1])),
              sp.simplify((q / a) * (c / q) - roots[0] * roots[1]))
     l = p0 - (p0.dot(v0) / a) * v0
+    # The robust hit point (centre at the origin): with m = p0.v0 / a and
+    # h = sqrt((r^2 - l.l) / a), the near root is -m - h and p0 + t v0 = l - h v0.
+    m = p0.dot(v0) / a
+    h = sp.sqrt((r**2 - l.dot(l)) / a)
+    check_offset = (sp.simplify(roots[0] - (-m - h).subs(h, sp.sqrt(disc) / (2 * a))),
+                    tuple(sp.simplify(x) for x in p0 + (-m - h) * v0 - (l - h * v0)),
+                    sp.simplify((l - h * v0).dot(l - h * v0) - r**2))
     return {
         "equation": sp.Eq(p.dot(p), r**2),
         "a": a, "b": b, "c": c, "discriminant": disc, "roots": roots,
         "check_expansion": sp.expand(poly.as_expr() - (p.dot(p) - r**2)),
         "check_vieta": vieta,
         "check_discriminant": sp.simplify(disc - 4 * a * (r**2 - l.dot(l))),
+        "check_offset": check_offset,
         "symbols": {"t": t, "r": r, "p0": p0, "v0": v0},
     }

@@ -188,6 +188,39 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
     return make_hit(p0, v0, t1, n, barycentric=(float(t2), float(t3)))
 
 
+def derive_watertight():
+    """Show that the watertight method's edge functions give Cramer's (t1, t2, t3).
+
+    In coordinates translated to p0 and sheared so that the ray runs along z
+    (x' = x - (v0_x / v0_z) z, y' likewise), the 2-D edge functions of the
+    vertices a = q1 - p0, b = q2 - p0, c = q3 - p0 are u = b'x c'y - b'y c'x,
+    v = c'x a'y - c'y a'x, w = a'x b'y - a'y b'x. Returns a dict of sympy
+    objects: `u`, `v`, `w`, `det` = u + v + w and `check`, the differences
+    (t1, t2, t3) - ((u a_z + v b_z + w c_z) / (v0_z det), v / det, w / det),
+    which simplify to zero (`lesson.triangle` permutes the axes first so that
+    v0_z is v0's largest component; the identity is the same).
+
+    >>> derive_watertight()["check"]
+    (0, 0, 0)
+    """
+    import sympy as sp
+
+    d = derive_cramer()
+    p0, v0 = d["symbols"]["p0"], d["symbols"]["v0"]
+    q1, e1, e2 = d["symbols"]["q1"], d["symbols"]["e1"], d["symbols"]["e2"]
+    a, b, c = q1 - p0, q1 + e1 - p0, q1 + e2 - p0
+
+    def shear(p):
+        return p[0] - v0[0] / v0[2] * p[2], p[1] - v0[1] / v0[2] * p[2]
+
+    (ax, ay), (bx, by), (cx, cy) = shear(a), shear(b), shear(c)
+    u, v, w = bx * cy - by * cx, cx * ay - cy * ax, ax * by - ay * bx
+    det = u + v + w
+    t1 = (u * a[2] + v * b[2] + w * c[2]) / (v0[2] * det)
+    check = tuple(sp.simplify(x - y) for x, y in zip(d["solution"], (t1, v / det, w / det)))
+    return {"u": u, "v": v, "w": w, "det": det, "t1": t1, "check": check}
+
+
 def derive_cramer():
     """Solve p0 + t1 v0 = q1 + t2 e1 + t3 e2 by Cramer's rule, and match Moeller-Trumbore.
 
