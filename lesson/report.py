@@ -356,16 +356,20 @@ def render(results):
            "exact decision, so no method can be trusted with it). Error near cond is the best "
            "any method can do.", ""]
     out += ["## Cases", "",
-            "| case | kind | dtype | method | err t | cond t | err p | err v | cond v | ok |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "| case | kind | dtype | method | err t | cond t | err p | err v | cond v | ok | "
+            "per ray | one ray |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    times = {(t["kind"], t["method"], t["dtype"]): t for t in results["timing"]}
     for r in results["cases"]:
+        tm = times[r["kind"], r["method"], r["dtype"]]
         flips = " flips" if r.get("flips") else ""
         mark = "" if r["method"] != DEFAULTS[r["kind"]] else " *"
         out.append(f"| {r['case']} | {r['kind']} | {r['dtype']} | {r['method']}{mark} | "
                    f"{_e(r['err_t'])} | {_e(r.get('cond_t'))} | {_e(r['err_p'])} | "
                    f"{_e(r['err_v'])} | {_e(r.get('cond_v'))} | "
-                   f"{'yes' if r['decision'] else 'NO'}{' NaN' if r['nan'] else ''}{flips} |")
-    out += ["", "\\* the default method.", "", "## Time per ray", "",
+                   f"{'yes' if r['decision'] else 'NO'}{' NaN' if r['nan'] else ''}{flips} | "
+                   f"{tm['per_ray'] * 1e9:.0f} ns | {tm['one_ray'] * 1e6:.0f} us |")
+    out += ["", "\\* the default method. Times are per kind of surface and method (the "
+            "first case of each kind), below.", "", "## Time per ray", "",
             f"Vectorised over {results['rays']:.0e} rays (1/10 as many for `solve`), and one "
             "ray through the same numpy code.", "",
             "| kind | method | dtype | per ray, vectorised | one ray |", "|---|---|---|---|---|"]

@@ -17,6 +17,9 @@ watertight       Woop, Benthin & Wald 2013 (as in pbrt-v4): shear space so the
                  ray runs along +z, then decide with three 2-D edge functions.
                  Two triangles sharing an edge compute that edge's function
                  from the same numbers with opposite sign, so no ray leaks.
+                 pbrt-v4 also rejects t below a bound on its rounding error;
+                 here the tracer's spawn modes deal with self-intersection,
+                 and a hit at t ~ 0 next to a mirror's seam is a real one.
 
 A ray in the triangle's plane (det = 0) meets it in a segment, not at a point,
 and has nothing to reflect from: it is a miss.
