@@ -334,8 +334,14 @@ def build(quick=False, rays=None, progress=None):
         for spawn in SPAWN:
             path_rows.append(check_path(case, spawn))
             bar.step(f"path {case.name} {spawn}")
-    return {"quick": quick, "rays": n, "cases": rows, "timing": timing, "seams": seam_rows,
-            "paths": path_rows}
+    listing = [{"name": c.name, "kind": c.kind, "what": c.what, "why": c.why,
+                "answer": c.answer} for c in cases]
+    listing += [{"name": s.name, "kind": "seam", "what": s.what, "why": s.why,
+                 "answer": "every ray hits: zero leaks"} for s in seams]
+    listing += [{"name": p.name, "kind": "path", "what": p.what, "why": p.why,
+                 "answer": p.answer} for p in paths]
+    return {"quick": quick, "rays": n, "catalogue": listing, "cases": rows, "timing": timing,
+            "seams": seam_rows, "paths": path_rows}
 
 
 def _e(x):
@@ -355,7 +361,12 @@ def render(results):
            "refract/TIR) decision is right (flips: a move of one rounding unit changes the "
            "exact decision, so no method can be trusted with it). Error near cond is the best "
            "any method can do.", ""]
-    out += ["## Cases", "",
+    out += ["## The catalogue", "", "| case | kind | what | why it is hard | exact answer |",
+            "|---|---|---|---|---|"]
+    out += ["| " + " | ".join(c[k].replace("|", "\\|") for k in
+                              ("name", "kind", "what", "why", "answer")) + " |"
+            for c in results.get("catalogue", [])]
+    out += ["", "## Cases", "",
             "| case | kind | dtype | method | err t | cond t | err p | err v | cond v | ok | "
             "per ray | one ray |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     times = {(t["kind"], t["method"], t["dtype"]): t for t in results["timing"]}
