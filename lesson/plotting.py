@@ -183,17 +183,24 @@ def triangle_figure(p0, v0, q1, q2, q3, method="watertight"):
     return fig
 
 
-def path_figure(objects, path, upto=None, tail=1.0, title=None):
+def path_figure(objects, path, upto=None, tail=1.0, title=None, lead=None):
     """Any scene: its objects and `path` (a `lesson.Path`) up to event `upto`.
 
-    Segments inside glass spheres are drawn green.
+    Segments inside glass spheres are drawn green. With `lead`, the incoming
+    ray is drawn only for its last `lead` units before the first hit, so that
+    a far-away start does not shrink the picture of the scene.
     """
     fig, ax = new_figure()
     k = len(path) if upto is None else int(upto)
     points, dirs = path.points[:k], path.directions[:k]
     v_last = dirs[-1] if k else path.v0
-    inside = _inside_glass(objects, path.p0, points)
-    keep = [draw_objects(ax, objects), draw_path(ax, path.p0, points, v_last, tail, inside)]
+    p0 = np.asarray(path.p0, float)
+    if lead is not None and len(path):
+        first = path.points[0]
+        if np.linalg.norm(first - p0) > lead:
+            p0 = first - lead * np.asarray(path.v0, float)
+    inside = _inside_glass(objects, p0, points)
+    keep = [draw_objects(ax, objects), draw_path(ax, p0, points, v_last, tail, inside)]
     equal_axes(ax, np.vstack(keep))
     if title is not None:
         ax.set_title(title)
@@ -253,7 +260,7 @@ def glass_figure(index, impact):
     keep = [draw_objects(ax, objects),
             draw_path(ax, p0, path.points, v_last, 1.5, _inside_glass(objects, p0, path.points))]
     equal_axes(ax, np.vstack(keep), pad=0)
-    ax.view_init(elev=90, azim=-90)  # look down z: the ray stays in the plane z = 0
+    ax.view_init(elev=60, azim=-90)  # nearly from above: the ray stays in the plane z = 0
     ax.set_title(", ".join(path.events) or "miss")
     cos_i = float(np.clip(-v0 @ path.points[0], 0, 1)) if len(path) else None
     fresnel_axes(fig.add_subplot(1, 2, 2), 1.0, float(index), cos_i)
@@ -276,4 +283,6 @@ def spheres_figure(v0_x, v0_y, max_bounces=30):
 
     scene, p0, _, _ = spheres_scene()
     path = scene.trace(p0, [float(v0_x), float(v0_y), -1.0], max_bounces=int(max_bounces))
-    return path_figure(scene.objects, path, tail=1.5, title=f"{len(path)} bounces")
+    fig = path_figure(scene.objects, path, tail=1.5, title=f"{len(path)} bounces", lead=2.0)
+    fig.axes[0].view_init(elev=65, azim=-60)  # from above, into the gap between the spheres
+    return fig
