@@ -332,3 +332,40 @@ def test_reference_tracer_reproduces_exercise4():
     np.testing.assert_array_equal(np.round([[float(x) for x in p] for p in points], 4),
                                   [(1.4923, 0.4923, 0.4615), (2.5123, 1.2545, 0.3194),
                                    (3.1136, 1.4635, 1.7377), (4.9030, 2.4066, 1.7942)])
+
+
+# === The "offset" spawn: an error bound, as in pbrt-v4 === #
+
+def _far_eye_hits(dtype, dist, n=5000, seed=0):
+    rng = np.random.default_rng(seed)
+    tri = Triangle([-1, -1, 0], [1, -1, 0.1], [0, 1, -0.1])
+    q1, q2, q3 = (x.astype(dtype) for x in (tri.q1, tri.q2, tri.q3))
+    aim = np.column_stack([rng.uniform(-0.3, 0.3, (n, 2)), np.zeros(n)])
+    d = np.array([0.3, 0.2, 1.0]) + 0.3 * rng.uniform(-1, 1, (n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    o, d = (aim - dist * d).astype(dtype), d.astype(dtype)
+    t = triangle.triangle_hits(o, d, q1, q2 - q1, q3 - q1, q2=q2, q3=q3)[0]
+    hit = np.isfinite(t)
+    return tri, (q1, q2, q3), o[hit], d[hit], t[hit]
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=lambda d: np.dtype(d).name)
+@pytest.mark.parametrize("dist", [1e2, 1e4, 1e6])
+def test_offset_bound_with_the_segment_origin_prevents_self_hits(dist, dtype):
+    tri, (q1, q2, q3), o, d, t = _far_eye_hits(dtype, dist)
+    assert len(t) > 4000
+    p = o + t[:, None] * d
+    n = np.where((d @ tri.normal > 0)[:, None], -tri.normal, tri.normal).astype(dtype)
+    v1 = d - 2 * np.sum(d * n, axis=1)[:, None] * n
+    po = Scene([tri], spawn="offset")._spawn(p, d, v1, n, o)
+    again = triangle.triangle_hits(po, v1, q1, q2 - q1, q3 - q1, q2=q2, q3=q3)[0]
+    assert not np.isfinite(again).any()
+
+
+@pytest.mark.xfail(strict=True, reason="Scene._run calls _spawn(point, d, v1, n) without the "
+                                       "segment's origin o, so the offset bound misses the "
+                                       "error that |o| puts into p1 = o + t v0")
+def test_offset_spawn_from_a_far_eye_never_self_intersects():
+    tri, _, o, d, _ = _far_eye_hits(np.float64, 1e4)
+    paths = Scene([tri], spawn="offset").trace_many(o, d, max_bounces=3)
+    assert np.all(paths.count == 1)
