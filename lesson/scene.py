@@ -242,7 +242,7 @@ class Scene:
                     event[glass] = np.where(tir, 2, 1)
             records.append((idx, point, v1, obj, event))
             last, inward = obj, dot(v1, n_out) < 0
-            o = self._spawn(point, d, v1, n)
+            o = self._spawn(point, d, v1, n, o)
             d = v1
         return records
 
@@ -325,7 +325,7 @@ class _Planes(_Group):
 
     def all_t(self, o, d, own, inward, t_min):
         a, n = self.arrays(o.dtype)
-        t = plane.plane_t(o, d, a, n)
+        t = plane.plane_t(o, d, a, n, self.method)
         if t_min:
             t = np.where(t > t_min, t, np.inf)
         return self._exclude(t, own)
@@ -337,14 +337,14 @@ class _Planes(_Group):
 class _Triangles(_Group):
     def __init__(self, objects, index, method):
         super().__init__(objects, index, method)
-        q1 = np.array([objects[k].q1 for k in index])
-        self._arrays = (q1, np.array([objects[k].q2 for k in index]) - q1,
-                        np.array([objects[k].q3 for k in index]) - q1,
-                        np.array([objects[k].normal for k in index]))
+        # The vertices themselves, not q1 + e1: a vertex shared by two
+        # triangles must give the same numbers in both (see triangle.py).
+        self._arrays = tuple(np.array([getattr(objects[k], name) for k in index])
+                             for name in ("q1", "q2", "q3", "normal"))
 
     def all_t(self, o, d, own, inward, t_min):
-        q1, e1, e2, _ = self.arrays(o.dtype)
-        t = triangle.triangle_hits(o, d, q1, e1, e2, self.method)[0]
+        q1, q2, q3, _ = self.arrays(o.dtype)
+        t = triangle.triangle_hits(o, d, q1, q2 - q1, q3 - q1, self.method, q2=q2, q3=q3)[0]
         if t_min:
             t = np.where(t > t_min, t, np.inf)
         return self._exclude(t, own)
@@ -372,9 +372,14 @@ class _Spheres(_Group):
 
     def surface(self, o, d, t, j):
         c, r = self.arrays(o.dtype)
+        if self.method == "robust":
+            # p1 - c built without subtracting |p0 - c|-sized numbers: the
+            # normal of a far sphere keeps its digits.
+            rel = sphere.sphere_offset(o, d, t, c[j], r[j])
+            return c[j] + rel, unit(rel)
         point = sphere.sphere_point(o, d, t, c[j], r[j], self.method)
         return point, unit(point - c[j])
 
 
-_GROUPS = {"plane": (_Planes, (None,)), "sphere": (_Spheres, sphere.METHODS),
+_GROUPS = {"plane": (_Planes, plane.METHODS), "sphere": (_Spheres, sphere.METHODS),
            "triangle": (_Triangles, triangle.METHODS)}

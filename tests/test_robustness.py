@@ -148,11 +148,7 @@ def test_rebuilding_vertices_from_edges_leaks():
     assert np.all(np.isfinite(given).any(axis=1))
 
 
-@pytest.mark.parametrize("seam", [
-    pytest.param(s, marks=pytest.mark.xfail(
-        strict=True, reason="scene._Triangles passes q1 + e1 for q2: it must pass the "
-                            "vertices (triangle_hits(..., q2=q2, q3=q3))"))
-    if s.name == "mixed-scale-edge" else s for s in catalogue.SEAMS], ids=lambda s: s.name)
+@pytest.mark.parametrize("seam", catalogue.SEAMS, ids=lambda s: s.name)
 def test_scene_never_leaks_at_seams(seam):
     p0, v0 = seam.rays(20_000)
     paths = Scene([Triangle(*t) for t in seam.triangles]).trace_many(p0, v0, max_bounces=1)
@@ -362,9 +358,6 @@ def test_offset_bound_with_the_segment_origin_prevents_self_hits(dist, dtype):
     assert not np.isfinite(again).any()
 
 
-@pytest.mark.xfail(strict=True, reason="Scene._run calls _spawn(point, d, v1, n) without the "
-                                       "segment's origin o, so the offset bound misses the "
-                                       "error that |o| puts into p1 = o + t v0")
 def test_offset_spawn_from_a_far_eye_never_self_intersects():
     tri, _, o, d, _ = _far_eye_hits(np.float64, 1e4)
     paths = Scene([tri], spawn="offset").trace_many(o, d, max_bounces=3)

@@ -368,9 +368,14 @@ def test_glass_sphere_far_away(far, spawn):
     assert path.events == ("refract", "refract")
     assert_finite(path.points)
     p1, p2 = path.points
-    n1 = (p1 - center) / r
+    # The true normal at entry, from the offset p0 - center, which is exact
+    # (the two are close); p1 itself is rounded to ~1e-7 at 1e9, too coarse
+    # to take a normal of a sphere of radius 2 from.
+    offset = path.p0 - center
+    b = np.hypot(offset[0], offset[1])
+    n1 = np.array([offset[0], offset[1], -np.sqrt(r * r - b * b)]) / r
     sin_t = sin_between(path.directions[0], n1)
-    assert sin_between((0, 0, 1), n1) == pytest.approx(glass * sin_t, abs=1e-9)
+    assert sin_t == pytest.approx(b / r / glass, abs=1e-12)
     assert np.linalg.norm(p2 - p1) == pytest.approx(2 * r * np.sqrt(1 - sin_t**2), rel=1e-6)
 
 
