@@ -7,6 +7,7 @@ on a few hundred random rays at once. The identities each derivation claims
 here independently, so that a wrong derivation cannot vouch for wrong code.
 """
 
+import functools
 import importlib
 
 import numpy as np
@@ -26,6 +27,12 @@ N = 400
 # Methods that the kernels may offer beyond their default (None: the default only).
 PLANE_METHODS = getattr(plane, "METHODS", (None,))
 SNELL_METHODS = getattr(refraction, "METHODS", (None,))
+
+
+@functools.cache
+def derived(derive):
+    """derive() once per session: the sympy work is the slow part of this file."""
+    return derive()
 
 
 def _method(method):
@@ -59,7 +66,7 @@ def _finite(*arrays):
 
 @pytest.mark.parametrize("method", PLANE_METHODS)
 def test_plane_t_matches_derive_t(rng, method):
-    d = plane.derive_t()
+    d = derived(plane.derive_t)
     s = d["symbols"]
     t_origin = sp.lambdify(_flat(s["p0"], s["v0"], s["n"]), d["t"], "numpy")
     t_point = sp.lambdify(_flat(s["p0"], s["v0"], s["n"], s["a"]), d["t_point"], "numpy")
@@ -78,7 +85,7 @@ def test_plane_t_matches_derive_t(rng, method):
 
 
 def test_derive_t_solves_its_equation():
-    d = plane.derive_t()
+    d = derived(plane.derive_t)
     s = d["symbols"]
     assert sp.simplify(d["equation"].lhs.subs(s["t"], d["t"])) == 0
     residual = (s["p0"] + d["t_point"] * s["v0"] - s["a"]).dot(s["n"])
@@ -90,7 +97,7 @@ def test_derive_t_solves_its_equation():
 
 @pytest.mark.parametrize("method", sphere.METHODS)
 def test_sphere_roots_match_derive_quadratic(rng, method):
-    d = sphere.derive_quadratic()
+    d = derived(sphere.derive_quadratic)
     s = d["symbols"]
     args = _flat(s["p0"], s["v0"]) + [s["r"]]
     lo, hi = (sp.lambdify(args, root, "numpy") for root in d["roots"])
@@ -115,7 +122,7 @@ def test_sphere_roots_match_derive_quadratic(rng, method):
 
 
 def test_derive_quadratic_identities():
-    d = sphere.derive_quadratic()
+    d = derived(sphere.derive_quadratic)
     s = d["symbols"]
     assert d["check_expansion"] == 0
     assert tuple(d["check_vieta"]) == (0, 0)
@@ -152,7 +159,7 @@ def _triangle_rays(rng, inside):
 
 def _cramer():
     """derive_cramer's (t1, t2, t3) as a numpy function of the 15 coordinates."""
-    d = triangle.derive_cramer()
+    d = derived(triangle.derive_cramer)
     s = d["symbols"]
     args = _flat(s["p0"], s["v0"], s["q1"], s["e1"], s["e2"])
     return sp.lambdify(args, list(d["solution"]), "numpy")
@@ -185,7 +192,7 @@ def test_triangle_misses_agree_with_derive_cramer(rng, method):
 
 
 def test_derive_cramer_identities(rng):
-    d = triangle.derive_cramer()
+    d = derived(triangle.derive_cramer)
     assert tuple(d["check"]) == (0, 0, 0)
     s = d["symbols"]
     # Independently: the solution satisfies the system it solves.
@@ -206,7 +213,7 @@ def test_derive_cramer_identities(rng):
 # === Reflection === #
 
 def test_reflect_matches_derive_reflection(rng):
-    d = reflection.derive_reflection()
+    d = derived(reflection.derive_reflection)
     args = _flat(d["v0"], d["n"])
     formula = sp.lambdify(args, list(d["formula"]), "numpy")
     split = sp.lambdify(args, list(d["v1"]), "numpy")  # v_perp - v_par
@@ -225,7 +232,7 @@ def test_reflect_matches_derive_reflection(rng):
 
 
 def test_derive_reflection_identities():
-    d = reflection.derive_reflection()
+    d = derived(reflection.derive_reflection)
     assert d["check_formula"] == sp.zeros(3, 1)
     assert d["check_flip"] == sp.zeros(3, 1)
     v0, n = d["v0"], d["n"]
@@ -248,7 +255,7 @@ def _refraction_rays(rng, eta_range=(0.4, 2.5)):
 
 @pytest.mark.parametrize("method", SNELL_METHODS)
 def test_snell_matches_derive_snell(rng, method):
-    d = refraction.derive_snell()
+    d = derived(refraction.derive_snell)
     s = d["symbols"]
     v1_expr = sp.lambdify(_flat(s["v0"], s["n"]) + [s["eta"]], list(d["v1"]), "numpy")
     v0, n, eta = _refraction_rays(rng)
@@ -265,7 +272,7 @@ def test_snell_matches_derive_snell(rng, method):
 
 
 def test_refract_matches_derive_snell(rng):
-    d = refraction.derive_snell()
+    d = derived(refraction.derive_snell)
     s = d["symbols"]
     v1_expr = sp.lambdify(_flat(s["v0"], s["n"]) + [s["eta"]], list(d["v1"]), "numpy")
     v0, n, _ = _refraction_rays(rng)
@@ -288,7 +295,7 @@ def test_refract_matches_derive_snell(rng):
 
 
 def test_derive_snell_identities():
-    d = refraction.derive_snell()
+    d = derived(refraction.derive_snell)
     assert d["check_snell"] == 0
     assert d["check_unit"] == 0
     s = d["symbols"]
@@ -309,7 +316,7 @@ def test_derive_snell_identities():
 # === Fresnel === #
 
 def test_fresnel_matches_derive_fresnel(rng):
-    d = fresnel_mod.derive_fresnel()
+    d = derived(fresnel_mod.derive_fresnel)
     s = d["symbols"]
     r_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["R"], "numpy")
     cos_t_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["cos_t"], "numpy")
@@ -355,7 +362,7 @@ def test_fresnel_matches_angle_form(rng):
 
 
 def test_derive_fresnel_identities():
-    d = fresnel_mod.derive_fresnel()
+    d = derived(fresnel_mod.derive_fresnel)
     s = d["symbols"]
     n1, n2 = s["n1"], s["n2"]
     assert d["check_R0"] == 0
@@ -376,3 +383,30 @@ def test_schlick_error_is_measured_against_fresnel():
     assert np.isfinite(err) and 0 < err < 0.1
     assert err == pytest.approx(diff.max(), rel=0, abs=1e-15)
     assert diff[np.argmin(np.abs(cos_i - at))] == pytest.approx(err, abs=1e-15)
+
+
+# === Every identity a derivation returns is zero === #
+
+DERIVATIONS = [plane.derive_t, sphere.derive_quadratic, triangle.derive_cramer,
+               reflection.derive_reflection, refraction.derive_snell,
+               fresnel_mod.derive_fresnel]
+
+
+def _zeros(value):
+    """The entries of a check: a number, a tuple or list of them, or a Matrix."""
+    if isinstance(value, (tuple, list)):
+        return [z for v in value for z in _zeros(v)]
+    if isinstance(value, sp.MatrixBase):
+        return list(value)
+    return [value]
+
+
+@pytest.mark.parametrize("derive", DERIVATIONS, ids=lambda f: f.__name__)
+def test_every_check_of_a_derivation_simplifies_to_zero(derive):
+    d = derived(derive)
+    checks = {k: v for k, v in d.items() if k.startswith("check")}
+    assert checks, f"{derive.__name__} returns no identity to check"
+    for name, value in checks.items():
+        entries = _zeros(value)
+        assert entries
+        assert all(sp.simplify(z) == 0 for z in entries), (name, value)
