@@ -23,11 +23,15 @@ from . import _validate
 
 
 def _cosines(cos_i, n1, n2):
-    cos_i = np.asarray(cos_i, dtype=float)
-    if not np.all(np.isfinite(cos_i)) or np.any((cos_i < 0) | (cos_i > 1)):
-        raise _validate.InputError(f"cos_i must lie in [0, 1], got {cos_i.tolist()!r}")
-    n1 = _validate.positive(n1, "n1")
-    n2 = _validate.positive(n2, "n2")
+    try:
+        cos_i = np.asarray(cos_i, dtype=_validate.float_dtype(cos_i))
+    except (TypeError, ValueError):
+        raise _validate.InputError(f"cos_i must be a number in [0, 1], got {cos_i!r}") from None
+    bad = ~((cos_i >= 0) & (cos_i <= 1))  # NaN is bad too
+    if np.any(bad):
+        raise _validate.InputError(f"cos_i must lie in [0, 1], got {float(cos_i[bad].flat[0])}")
+    n1 = _validate.positive(n1, "n1", cos_i.dtype)
+    n2 = _validate.positive(n2, "n2", cos_i.dtype)
     sin2_t = (n1 / n2) ** 2 * (1 - cos_i) * (1 + cos_i)
     tir = sin2_t >= 1
     return cos_i, np.sqrt(np.maximum(1 - sin2_t, 0)), n1, n2, tir

@@ -171,8 +171,8 @@ class Scene:
                 "use trace_many for arrays of rays")
         records = self._run(p0[None], v0[None], _bounces(max_bounces))
         return Path(p0, v0,
-                    np.array([r[1][0] for r in records]).reshape(-1, 3),
-                    np.array([r[2][0] for r in records]).reshape(-1, 3),
+                    np.array([r[1][0] for r in records], dtype=p0.dtype).reshape(-1, 3),
+                    np.array([r[2][0] for r in records], dtype=p0.dtype).reshape(-1, 3),
                     np.array([r[3][0] for r in records], dtype=int),
                     tuple(EVENTS[r[4][0]] for r in records))
 
