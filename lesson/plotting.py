@@ -1,4 +1,5 @@
-"""3-D pictures of surfaces and rays for the course notebooks (matplotlib).
+"""3-D pictures of surfaces and rays for the course notebooks (matplotlib), and the
+numerics report's tables for their "where it breaks" sections.
 
 Each function returns a `matplotlib.figure.Figure` made without pyplot, so no
 figure is left open behind the caller's back: a notebook shows the one that a
@@ -286,3 +287,62 @@ def spheres_figure(v0_x, v0_y, max_bounces=30):
     fig = path_figure(scene.objects, path, tail=1.5, title=f"{len(path)} bounces", lead=2.0)
     fig.axes[0].view_init(elev=65, azim=-60)  # from above, into the gap between the spheres
     return fig
+
+
+# === Tables from the numerics report, for the notebooks' "where it breaks" sections === #
+
+
+def _err(x):
+    return "-" if x is None else ("nan/inf" if not np.isfinite(x) else f"{x:.1e}")
+
+
+def catalogue_table(kind):
+    """Each stiff case of `lesson.catalogue` of one kind, and every method's error on it.
+
+    The error is `lesson.report.measure`'s relative error of t (of the
+    direction v1 for refraction) in float64 against the exact answer; "wrong"
+    marks a wrong hit/miss (refract/TIR) decision, "-" a case without a hit.
+
+    >>> print(catalogue_table("plane").splitlines()[0])
+    case                    textbook    difference   what
+    """
+    from . import catalogue, report
+
+    methods = report.KINDS[kind]
+    key = "err_v" if kind == "refraction" else "err_t"
+    rows = [f"{'case':<22}  " + "".join(f"{m:<12}" for m in methods) + "what"]
+    for case in (c for c in catalogue.all_cases() if c.kind == kind):
+        cells = []
+        for method in methods:
+            r = report.measure(case, method, np.float64)
+            cells.append("wrong" if not r["decision"] else _err(r[key]))
+        rows.append(f"{case.name:<22}  " + "".join(f"{c:<12}" for c in cells) + case.what)
+    return "\n".join(rows)
+
+
+def seams_table(rays=2000):
+    """Rays (of `rays`) aimed at each shared edge or vertex of `lesson.catalogue.SEAMS`
+    that pass between the triangles, per triangle method."""
+    from . import catalogue, report, triangle
+
+    rows = [f"{'seam':<18}  " + "".join(f"{m:<17}" for m in triangle.METHODS) + "what"]
+    for seam in catalogue.SEAMS:
+        cells = [f"{report.leaks(seam, m, rays)[0]} leaks" for m in triangle.METHODS]
+        rows.append(f"{seam.name:<18}  " + "".join(f"{c:<17}" for c in cells) + seam.what)
+    return "\n".join(rows)
+
+
+def paths_table(names):
+    """Whether each spawn rule keeps the long paths `names` of `lesson.catalogue` right."""
+    from . import catalogue, report
+    from .scene import SPAWN
+
+    rows = []
+    for case in (c for c in catalogue.paths(quick=True) if c.name in names):
+        rows.append(f"{case.name}: {case.what}; expected: {case.answer}")
+        for spawn in SPAWN:
+            r = report.check_path(case, spawn)
+            details = ", ".join(f"{k} = {v:.1e}" if isinstance(v, float) else f"{k} = {v}"
+                                for k, v in r.items() if k not in ("case", "spawn", "dtype", "ok"))
+            rows.append(f"  {spawn:<8} {'ok   ' if r['ok'] else 'WRONG'}  {details}")
+    return "\n".join(rows)
