@@ -52,11 +52,18 @@ def snell(v0, n, eta, method="vector"):
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     cos_i = -dot(v0, n)
     v_t = v0 + cos_i[..., None] * n
-    sin2_t = eta * eta * dot(v_t, v_t)
+    sin2_i = dot(v_t, v_t)
+    # cos_t^2 = 1 - eta^2 sin_i^2. Near grazing sin_i^2 -> 1 and that subtraction
+    # cancels (eta = 1, cos_i = 1e-8 would come out as total reflection); there
+    # use the same number written as (1 - eta)(1 + eta) + eta^2 cos_i^2, whose
+    # terms are each known to full relative precision.
+    grazing = cos_i * cos_i < sin2_i
+    cos2_t = np.where(grazing, (1 - eta) * (1 + eta) + eta * eta * cos_i * cos_i,
+                      1 - eta * eta * sin2_i)
     # At exactly the critical angle the refracted ray would run along the
     # surface, carrying no energy (Fresnel R = 1): count it as reflected.
-    tir = sin2_t >= 1
-    cos_t = np.sqrt(np.maximum(1 - sin2_t, 0))
+    tir = cos2_t <= 0
+    cos_t = np.sqrt(np.maximum(cos2_t, 0))
     # eta is one number or one per ray: give it the rows' shape.
     v1 = eta[..., None] * v_t - cos_t[..., None] * n
     v1 = np.where(tir[..., None], reflect_unit(v0, n), v1)

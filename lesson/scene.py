@@ -205,6 +205,7 @@ class Scene:
         idx = np.arange(len(o))
         last = np.full(len(o), -1)  # the object each ray just left
         inward = np.zeros(len(o), dtype=bool)  # ... and whether into a sphere
+        p1 = o  # where each ray's last event was
         records = []
         for _ in range(max_bounces):
             if not len(idx):
@@ -214,14 +215,20 @@ class Scene:
             obj = np.full(len(idx), -1)
             for g in self._groups:
                 tg, jg = g.nearest(o, d, self._local[last] if self.spawn == "exclude" else None,
-                                   last, inward, self.t_min if self.spawn == "t_min" else 0)
+                                   last, inward, self.t_min if self.spawn == "t_min" else 0, p1)
                 closer = tg < t
                 t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
             alive = obj >= 0
             if not alive.all():
                 idx, o, d, t, obj = idx[alive], o[alive], d[alive], t[alive], obj[alive]
+                last, p1 = last[alive], p1[alive]
                 if not len(idx):
                     break
+            if self.spawn == "exclude":
+                # A sphere met again (at its far root) was measured from p1.
+                again = obj == last
+                if again.any():
+                    o = np.where(again[:, None], p1, o)
             # Hit point and outward normal, group by group.
             point, n_out = np.empty_like(o), np.empty_like(o)
             for g in self._groups:
@@ -241,7 +248,7 @@ class Scene:
                     v1[glass], tir = refraction.snell(d[glass], n[glass], eta)
                     event[glass] = np.where(tir, 2, 1)
             records.append((idx, point, v1, obj, event))
-            last, inward = obj, dot(v1, n_out) < 0
+            last, inward, p1 = obj, dot(v1, n_out) < 0, point
             o = self._spawn(point, d, v1, n, o)
             d = v1
         return records
@@ -298,13 +305,15 @@ class _Group:
             self._cache[dtype] = tuple(a.astype(dtype) for a in self._arrays)
         return self._cache[dtype]
 
-    def nearest(self, o, d, own, last, inward, t_min):
-        """(t, j): each ray's nearest hit in this group, j its index in the group."""
+    def nearest(self, o, d, own, last, inward, t_min, p1):
+        """(t, j): each ray's nearest hit in this group, j its index in the group.
+
+        p1 is where each ray's last event was (its origin before `_spawn`)."""
         if own is not None:
             # `own` is an index into the group of the object just left: keep it
             # only for rays that left an object of this group.
             own = np.where(self.member[last], own, -1)
-        t = self.all_t(o[:, None], d[:, None], own, inward, t_min)
+        t = self.all_t(o[:, None], d[:, None], own, inward, t_min, p1)
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 
@@ -323,7 +332,7 @@ class _Planes(_Group):
         self._arrays = (np.array([objects[k].point for k in index]),
                         np.array([objects[k].normal for k in index]))
 
-    def all_t(self, o, d, own, inward, t_min):
+    def all_t(self, o, d, own, inward, t_min, p1):
         a, n = self.arrays(o.dtype)
         t = plane.plane_t(o, d, a, n, self.method)
         if t_min:
@@ -342,7 +351,7 @@ class _Triangles(_Group):
         self._arrays = tuple(np.array([getattr(objects[k], name) for k in index])
                              for name in ("q1", "q2", "q3", "normal"))
 
-    def all_t(self, o, d, own, inward, t_min):
+    def all_t(self, o, d, own, inward, t_min, p1):
         q1, q2, q3, _ = self.arrays(o.dtype)
         t = triangle.triangle_hits(o, d, q1, q2 - q1, q3 - q1, self.method, q2=q2, q3=q3)[0]
         if t_min:
@@ -359,15 +368,18 @@ class _Spheres(_Group):
         self._arrays = (np.array([objects[k].center for k in index]),
                         np.array([objects[k].r for k in index]))
 
-    def all_t(self, o, d, own, inward, t_min):
+    def all_t(self, o, d, own, inward, t_min, p1):
         c, r = self.arrays(o.dtype)
         t1, t2 = sphere.sphere_roots(o, d, c, r, self.method)
         t = sphere.first_root(t1, t2, t_min)
         rows = np.flatnonzero(own >= 0) if own is not None else ()
         if len(rows):
-            # A sphere left inwards is met again only at its far root.
+            # A sphere left inwards is met again only at its far root, taken
+            # from p1 itself: the backed-up origin serves the other surfaces,
+            # and starting the chord there would shift it by delta each bounce.
             cols = own[rows]
-            t[rows, cols] = np.where(inward[rows], t2[rows, cols], np.inf)
+            far = sphere.sphere_roots(p1[rows], d[rows, 0], c[cols], r[cols], self.method)[1]
+            t[rows, cols] = np.where(inward[rows], far, np.inf)
         return t
 
     def surface(self, o, d, t, j):
