@@ -20,6 +20,9 @@ field.
 import json
 from pathlib import Path
 
+import numpy as np
+
+from . import _validate
 from ._validate import InputError
 from .scene import Scene
 from .surfaces import Plane, Sphere, Triangle
@@ -82,6 +85,13 @@ def parse_scene(data, name="scene"):
     max_bounces = data.get("max_bounces", 100)
     if isinstance(max_bounces, bool) or not isinstance(max_bounces, int) or max_bounces < 0:
         raise SceneFileError(f"{name}: 'max_bounces' must be an integer >= 0, got {max_bounces!r}")
+    try:
+        p0 = _validate.vectors(ray["p0"], "ray.p0")
+        _validate.directions(ray["v0"], "ray.v0")
+        if p0.shape != (3,) or np.shape(ray["v0"]) != (3,):
+            raise InputError("ray.p0 and ray.v0 must each be one point [x, y, z]")
+    except InputError as e:
+        raise SceneFileError(f"{name}: {e}") from None
     return scene, ray["p0"], ray["v0"], max_bounces
 
 
