@@ -134,9 +134,15 @@ def run_cases(name, fn, cases, compare, show_expected=_show):
             return _not_yet(where, case, f"your {name} raised {type(e).__name__}: "
                                         f"{_short(str(e), 200)}", show_expected)
         try:
-            compare(got, case)
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                compare(got, case)
         except _Wrong as e:
             return _not_yet(where, case, str(e), show_expected)
+        except Exception as e:  # an answer of a kind the comparison cannot even read
+            return _not_yet(where, case, f"could not read the answer {_short(repr(got))} "
+                                        f"({type(e).__name__}: {_short(str(e), 120)})",
+                            show_expected)
     n_hard = sum(c.hard for c in cases)
     return Feedback(CORRECT, f"correct: {name} passes all {len(cases)} cases "
                              f"({len(cases) - n_hard} ordinary, {n_hard} hard).")

@@ -285,3 +285,26 @@ def test_feedback_repr_is_the_message():
     assert repr(feedback) == feedback.message
     assert not feedback
     assert checks.check_reflect(solution("01_ray_plane", "reflect_dir"))
+
+
+class Awkward:
+    """An answer that breaks whatever reads it."""
+
+    def __len__(self):
+        raise RuntimeError("no length")
+
+    def __iter__(self):
+        raise RuntimeError("no items")
+
+    def __array__(self, *args, **kwargs):
+        raise RuntimeError("no array")
+
+
+@pytest.mark.parametrize("answer", [Awkward(), {"t": 1}, (x for x in range(3)), 1 + 2j,
+                                    np.array([1 + 1j, 0, 0]), [[1, 2, 3]], object()])
+def test_checks_never_crash_on_odd_answers(answer, recwarn):
+    for check in (checks.check_plane, checks.check_reflect, checks.check_schlick,
+                  checks.check_bounces, checks.check_refract):
+        feedback = check(lambda *args, **kwargs: answer)
+        assert feedback.status == "not yet", (check.__name__, feedback.message)
+    assert len(recwarn) == 0  # and no warnings leak into the notebook
