@@ -20,7 +20,10 @@ stay, and answer "not answered yet" until the student has written the code.
     python -m lesson.student --execute       # first run solutions/ and store outputs
 
 The notebooks are plain JSON, written as nbformat writes them (sorted keys,
-one-space indent), so this needs no Jupyter package; `--execute` needs nbclient.
+one-space indent), so this needs no Jupyter package; `--execute` needs nbclient
+and runs each notebook in the `python3` kernel. The default folders are those
+of the checkout this module lives in (an editable install); pass `--solutions`
+and `--notebooks` otherwise.
 """
 
 import argparse
