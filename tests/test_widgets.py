@@ -186,12 +186,15 @@ def test_module_docstring_documents_every_slider():
             assert [float(x) for x in line.groups()] == [default, lo, hi, step]
 
 
-def test_documented_examples_are_the_readouts():
+def test_documented_examples_are_the_readouts_at_the_defaults():
+    # Each panel's section shows its readout at the slider defaults (lines may
+    # carry a comment after the value).
     doc = widgets.__doc__
-    for text in (widgets.plane_readout(**widgets.defaults("plane")),
-                 widgets.triangles_readout(4)):
-        for line in text.splitlines():
-            assert line in doc
+    for name, (_, readout, _) in widgets.PANELS.items():
+        section = re.search(rf"^{name}_panel\(\).*?(?=^\w+_panel\(\)|\Z)", doc, re.M | re.S)
+        shown = [x.strip() for x in section.group(0).splitlines()]
+        for line in readout(**widgets.defaults(name)).splitlines():
+            assert any(x == line or x.startswith(line + " ") for x in shown), (name, line)
 
 
 # === The panels (ipywidgets in-process) === #
