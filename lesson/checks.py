@@ -555,18 +555,23 @@ def check_schlick(schlick_R):
 
 
 def aim_scenes():
-    """(label, scene, p0, hint) for the aim search: exercise 6's spheres and two more."""
+    """(label, scene, p0, hint, hard) for the aim search: exercise 6's spheres and two more."""
     from .scene import Scene
     from .surfaces import Sphere
     from .widgets import spheres_scene
 
     ex6, p0, _, _ = spheres_scene()
     pair = Scene([Sphere([-1.05, 0, 0], 1), Sphere([1.05, 0, 0], 1)])
+    trio = Scene([Sphere([-1.1, 0, 0], 1), Sphere([1.1, 0, 0], 1), Sphere([0, 1.8, 0], 1)])
     return [("exercise 6's three spheres", ex6, p0,
              "search over directions v0 = (x, y, -1) and count the hits on each sphere "
-             "(Scene.trace_many traces many aims at once)."),
+             "(Scene.trace_many traces many aims at once).", False),
             ("two spheres 0.1 apart", pair, np.array([0.0, 0.3, 3.0]),
-             "aim into the gap between the spheres; a fine grid near the best coarse aim helps.")]
+             "aim into the gap between the spheres.", False),
+            ("three spheres seen from far above", trio, np.array([0.1, 0.2, 10.0]),
+             "from far away a tiny change of aim moves the ray a lot at the spheres: the aims "
+             "that work are narrow. Search a finer grid around the best aim of a coarse one.",
+             True)]
 
 
 def check_aim(find_aim, min_each=2):
@@ -578,8 +583,8 @@ def check_aim(find_aim, min_each=2):
     'correct'
     """
     cases = []
-    for label, scene, p0, hint in aim_scenes():
-        cases.append(Case(label, {"scene": scene, "p0": p0}, min_each, hint, reveal=False))
+    for label, scene, p0, hint, hard in aim_scenes():
+        cases.append(Case(label, {"scene": scene, "p0": p0}, min_each, hint, hard, reveal=False))
 
     def compare(got, case):
         v0 = _vector(got, "v0")

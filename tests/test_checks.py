@@ -267,6 +267,16 @@ def test_check_schlick():
 
 # === Exercise 6 === #
 
+def coarse_search(scene, p0, span=0.4, steps=121):
+    """One grid of aims, no refinement: fine near the spheres, too coarse from far away."""
+    xs = np.linspace(-span, span, steps)
+    gx, gy = np.meshgrid(xs, xs)
+    aims = np.stack([gx.ravel(), gy.ravel(), -np.ones(gx.size)], axis=-1)
+    hits = scene.trace_many(p0, aims, max_bounces=100).hits
+    counts = np.stack([(hits == k).sum(axis=1) for k in range(len(scene.objects))], axis=1)
+    return aims[int(np.argmax(counts.min(axis=1)))]
+
+
 def test_check_aim():
     assert checks.check_aim(solution("06_many_spheres", "find_aim")).status == "correct"
     assert checks.check_aim(
@@ -276,7 +286,9 @@ def test_check_aim():
     assert "at least 2" in straight_down.message
     assert checks.check_aim(lambda scene, p0: np.zeros(3)).status == "not yet"
     assert checks.check_aim(lambda scene, p0: [1, 2]).status == "not yet"
-    # Three bounces off each sphere are more than this aim achieves.
+    coarse = checks.check_aim(coarse_search)
+    assert coarse.status == "not yet" and coarse.case == "three spheres seen from far above"
+    # Fifty bounces off each sphere are more than any aim achieves here.
     assert checks.check_aim(solution("06_many_spheres", "find_aim"), min_each=50).status == "not yet"
 
 
