@@ -10,7 +10,7 @@ plotting and widget helpers live in modules of their own.
 """
 
 from ._validate import InputError
-from .fresnel import fresnel, schlick
+from .reflectance import fresnel, schlick
 from .hit import Hit
 from .plane import intersect_plane
 from .reflection import reflect

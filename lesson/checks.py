@@ -531,7 +531,7 @@ def check_schlick(schlick_R):
     >>> check_schlick(lesson.schlick).status
     'correct'
     """
-    from .fresnel import schlick
+    from .reflectance import schlick
 
     raw = [("straight in", 1.0, 1.0, 1.5, False, "at cos_i = 1 Schlick gives R0 exactly."),
            ("oblique", 0.5, 1.0, 1.5, False, "R = R0 + (1 - R0)(1 - cos)^5."),

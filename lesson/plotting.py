@@ -221,7 +221,7 @@ def _inside_glass(objects, p0, points):
 
 def fresnel_axes(ax, n1, n2, cos_mark=None):
     """Exact Fresnel reflectance and Schlick's approximation against cos_i, and their difference."""
-    from .fresnel import fresnel, schlick
+    from .reflectance import fresnel, schlick
 
     cos_i = np.linspace(0, 1, 401)
     exact, approx = fresnel(cos_i, n1, n2), schlick(cos_i, n1, n2)

@@ -56,8 +56,7 @@ def compute(case, method, dtype):
                       if method == "robust" else point - x["center"])
         elif case.kind == "triangle":
             q1, q2, q3 = x["q1"], x["q2"], x["q3"]
-            t = triangle.triangle_hits(x["p0"], x["v0"], q1, q2 - q1, q3 - q1, method,
-                                       q2=q2, q3=q3)[0]
+            t = triangle.triangle_hits(x["p0"], x["v0"], q1, q2, q3, method)[0]
             hit = bool(np.isfinite(t))
             if not hit:
                 return {"hit": False}
@@ -138,8 +137,7 @@ def leaks(seam, method, count, dtype=np.float64, seed=0):
     tri = seam.triangles.astype(dtype)
     q1, q2, q3 = tri[:, 0], tri[:, 1], tri[:, 2]
     with np.errstate(all="ignore"):
-        t = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2 - q1, q3 - q1, method,
-                                   q2=q2, q3=q3)[0]
+        t = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2, q3, method)[0]
     return int(np.sum(~np.isfinite(t).any(axis=1))), len(p0)
 
 
@@ -223,8 +221,7 @@ def time_method(case, method, dtype, n, repeat=3):
                                        x["center"], x["r"], method)
         if case.kind == "triangle":
             q1, q2, q3 = x["q1"], x["q2"], x["q3"]
-            return triangle.triangle_hits(x["p0"], x["v0"], q1, q2 - q1, q3 - q1, method,
-                                          q2=q2, q3=q3)
+            return triangle.triangle_hits(x["p0"], x["v0"], q1, q2, q3, method)
         if case.kind == "plane":
             return plane.plane_t(x["p0"], x["v0"], x["a"], x["n"], method)
         v0 = x["v0"] / np.sqrt(np.sum(x["v0"] ** 2, axis=-1, keepdims=True))

@@ -353,7 +353,7 @@ class _Triangles(_Group):
 
     def all_t(self, o, d, own, inward, t_min, p1):
         q1, q2, q3, _ = self.arrays(o.dtype)
-        t = triangle.triangle_hits(o, d, q1, q2 - q1, q3 - q1, self.method, q2=q2, q3=q3)[0]
+        t = triangle.triangle_hits(o, d, q1, q2, q3, self.method)[0]
         if t_min:
             t = np.where(t > t_min, t, np.inf)
         return self._exclude(t, own)

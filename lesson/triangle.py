@@ -35,17 +35,18 @@ METHODS = ("solve", "moller-trumbore", "watertight")
 MT_EPSILON = 1e-6  # the 1997 paper's EPSILON
 
 
-def triangle_hits(p0, v0, q1, e1, e2, method="watertight", q2=None, q3=None):
-    """(t1, t2, t3) for rays p0 + t1 v0 against triangles q1 + t2 e1 + t3 e2.
+def triangle_hits(p0, v0, q1, q2, q3, method="watertight"):
+    """(t1, t2, t3) for rays p0 + t1 v0 against triangles q1 q2 q3.
 
-    Rays are arrays of shape (..., 3), triangles broadcast against them.
-    t1 is +inf (and t2, t3 are 0) where the ray misses. v0 need not have unit
-    length (t1 is then measured in units of v0).
+    p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1). Rays are arrays of shape
+    (..., 3), triangles broadcast against them. t1 is +inf (and t2, t3 are 0)
+    where the ray misses. v0 need not have unit length (t1 is then measured in
+    units of v0).
 
-    Pass the vertices q2 = q1 + e1 and q3 = q1 + e2 as well when you have them:
-    the watertight method then works from the vertices themselves. Rebuilt as
-    q1 + e1, a vertex is rounded differently in each triangle that shares it,
-    and rays can slip through the seam between them.
+    The kernel takes the vertices, not q1 and two edges: the watertight method
+    works from the vertices themselves, and a vertex rebuilt as q1 + e1 would
+    round differently in each triangle that shares it, letting rays slip
+    through the seam between them.
 
     >>> t1, t2, t3 = triangle_hits(np.array([0.2, 0.3, 1.0]), np.array([0.0, 0.0, -1.0]),
     ...     np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
@@ -53,12 +54,11 @@ def triangle_hits(p0, v0, q1, e1, e2, method="watertight", q2=None, q3=None):
     [1.0, 0.2, 0.3]
     """
     if method == "watertight":
-        t1, t2, t3, hit = _watertight(p0, v0, q1, q1 + e1 if q2 is None else q2,
-                                      q1 + e2 if q3 is None else q3)
+        t1, t2, t3, hit = _watertight(p0, v0, q1, q2, q3)
     elif method == "moller-trumbore":
-        t1, t2, t3, hit = _moller_trumbore(p0, v0, q1, e1, e2)
+        t1, t2, t3, hit = _moller_trumbore(p0, v0, q1, q2 - q1, q3 - q1)
     elif method == "solve":
-        t1, t2, t3, hit = _solve(p0, v0, q1, e1, e2)
+        t1, t2, t3, hit = _solve(p0, v0, q1, q2 - q1, q3 - q1)
     else:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     hit &= t1 > 0
@@ -185,7 +185,7 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
         if a.ndim != 1:
             raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
     n = triangle_normal(q1, q2, q3)
-    t1, t2, t3 = triangle_hits(p0, v0, q1, q2 - q1, q3 - q1, method, q2=q2, q3=q3)
+    t1, t2, t3 = triangle_hits(p0, v0, q1, q2, q3, method)
     if not np.isfinite(t1):
         return None
     return make_hit(p0, v0, t1, n, barycentric=(float(t2), float(t3)))

@@ -278,7 +278,7 @@ def glass_readout(index, impact):
     R fresnel = 0.0415
     R schlick = 0.0400
     """
-    from .fresnel import fresnel, schlick
+    from .reflectance import fresnel, schlick
 
     p0, v0 = glass_rays(impact)
     path = glass_path(index, impact)

@@ -180,8 +180,7 @@ def test_ray_in_triangle_plane_misses(q1, q2, q3, p0, v0, method):
     assert lesson.intersect_triangle(p0, v0, q1, q2, q3, method=method) is None
     vu = np.array(v0, float) / np.linalg.norm(v0)
     t1, t2, t3 = triangle.triangle_hits(np.array(p0, float), vu, np.array(q1, float),
-                                        np.subtract(q2, q1).astype(float),
-                                        np.subtract(q3, q1).astype(float), method)
+                                        np.array(q2, float), np.array(q3, float), method)
     assert t1 == np.inf
 
 
@@ -240,6 +239,6 @@ def test_watertight_rays_through_a_shared_edge_hit_one_of_the_two():
     v0 = np.array([0.3, -0.17, -1.0])
     v0 = v0 / np.linalg.norm(v0)
     p0 = targets - 3 * v0
-    t1, *_ = triangle.triangle_hits(p0, v0, a, b - a, c - a, "watertight")
-    u1, *_ = triangle.triangle_hits(p0, v0, a, c - a, d - a, "watertight")
+    t1, *_ = triangle.triangle_hits(p0, v0, a, b, c, "watertight")
+    u1, *_ = triangle.triangle_hits(p0, v0, a, c, d, "watertight")
     assert np.all(np.isfinite(np.minimum(t1, u1)))

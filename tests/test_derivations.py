@@ -8,7 +8,6 @@ here independently, so that a wrong derivation cannot vouch for wrong code.
 """
 
 import functools
-import importlib
 
 import numpy as np
 import pytest
@@ -16,11 +15,10 @@ import pytest
 sp = pytest.importorskip("sympy")
 
 from lesson import plane, reflection, refraction, sphere, triangle  # noqa: E402
-from lesson.fresnel import fresnel, schlick  # noqa: E402
+from lesson.reflectance import fresnel, schlick  # noqa: E402
 from lesson.reflection import reflect  # noqa: E402
 
-# `lesson.fresnel` is the function (the public API); the module by its full name.
-fresnel_mod = importlib.import_module("lesson.fresnel")
+from lesson import reflectance  # noqa: E402
 from lesson.refraction import refract, snell  # noqa: E402
 
 N = 400
@@ -174,7 +172,7 @@ def test_triangle_hits_match_derive_cramer(rng, method):
     keep = np.abs(det) > 1e-3
     p0, v0, q1, e1, e2, t2, t3 = (x[keep] for x in (p0, v0, q1, e1, e2, t2, t3))
     want = np.array(cramer(*_cols(p0, v0, q1, e1, e2)))
-    got = np.array(triangle.triangle_hits(p0, v0, q1, e1, e2, method))
+    got = np.array(triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, method))
     _finite(got)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
     # The barycentric coordinates are the ones the rays were aimed at.
@@ -187,7 +185,7 @@ def test_triangle_misses_agree_with_derive_cramer(rng, method):
     p0, v0, q1, e1, e2, _ = _triangle_rays(rng, inside=False)
     want1, want2, want3 = cramer(*_cols(p0, v0, q1, e1, e2))
     assert np.all((want2 < 0) | (want3 < 0) | (want2 + want3 > 1))
-    t1, t2, t3 = triangle.triangle_hits(p0, v0, q1, e1, e2, method)
+    t1, t2, t3 = triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, method)
     assert np.all(t1 == np.inf) and np.all(t2 == 0) and np.all(t3 == 0)
 
 
@@ -316,7 +314,7 @@ def test_derive_snell_identities():
 # === Fresnel === #
 
 def test_fresnel_matches_derive_fresnel(rng):
-    d = derived(fresnel_mod.derive_fresnel)
+    d = derived(reflectance.derive_fresnel)
     s = d["symbols"]
     r_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["R"], "numpy")
     cos_t_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["cos_t"], "numpy")
@@ -362,7 +360,7 @@ def test_fresnel_matches_angle_form(rng):
 
 
 def test_derive_fresnel_identities():
-    d = derived(fresnel_mod.derive_fresnel)
+    d = derived(reflectance.derive_fresnel)
     s = d["symbols"]
     n1, n2 = s["n1"], s["n2"]
     assert d["check_R0"] == 0
@@ -377,7 +375,7 @@ def test_derive_fresnel_identities():
 
 
 def test_schlick_error_is_measured_against_fresnel():
-    err, at = fresnel_mod.schlick_error(1.0, 1.33)
+    err, at = reflectance.schlick_error(1.0, 1.33)
     cos_i = np.linspace(0, 1, 2001)
     diff = np.abs(schlick(cos_i, 1.0, 1.33) - fresnel(cos_i, 1.0, 1.33))
     assert np.isfinite(err) and 0 < err < 0.1
@@ -389,7 +387,7 @@ def test_schlick_error_is_measured_against_fresnel():
 
 DERIVATIONS = [plane.derive_t, sphere.derive_quadratic, triangle.derive_cramer,
                reflection.derive_reflection, refraction.derive_snell,
-               fresnel_mod.derive_fresnel]
+               reflectance.derive_fresnel]
 
 
 def _zeros(value):

@@ -141,9 +141,11 @@ def test_rebuilding_vertices_from_edges_leaks():
     seam = next(s for s in catalogue.SEAMS if s.name == "mixed-scale-edge")
     p0, v0 = seam.rays(20_000)
     q1, q2, q3 = seam.triangles[:, 0], seam.triangles[:, 1], seam.triangles[:, 2]
-    rebuilt = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2 - q1, q3 - q1)[0]
-    given = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2 - q1, q3 - q1,
-                                   q2=q2, q3=q3)[0]
+    # q1 + (q2 - q1) is not q2 in floating point, and rounds differently in
+    # each triangle that shares the vertex.
+    rebuilt = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q1 + (q2 - q1),
+                                     q1 + (q3 - q1))[0]
+    given = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2, q3)[0]
     assert np.sum(~np.isfinite(rebuilt).any(axis=1)) > 100
     assert np.all(np.isfinite(given).any(axis=1))
 
@@ -169,8 +171,7 @@ def test_power_of_two_scaling_is_exact(k):
     a, nrm = rng.uniform(-1, 1, 3), rng.normal(size=3)
     for scale in (1.0, s):
         t = (sphere.first_root(*sphere.sphere_roots(scale * p0, v0, scale * c, scale * r)),
-             triangle.triangle_hits(scale * p0, v0, scale * q1, scale * (q2 - q1),
-                                    scale * (q3 - q1), q2=scale * q2, q3=scale * q3)[0],
+             triangle.triangle_hits(scale * p0, v0, scale * q1, scale * q2, scale * q3)[0],
              plane.plane_t(scale * p0, v0, scale * a, nrm))
         if scale == 1.0:
             base = t
@@ -178,7 +179,7 @@ def test_power_of_two_scaling_is_exact(k):
     for got, want in zip(t, base):
         np.testing.assert_array_equal(got, s * want)
     # Moeller-Trumbore's absolute epsilon breaks the scaling of small scenes.
-    mt = [triangle.triangle_hits(x * p0, v0, x * q1, x * (q2 - q1), x * (q3 - q1),
+    mt = [triangle.triangle_hits(x * p0, v0, x * q1, x * q2, x * q3,
                                  "moller-trumbore")[0] for x in (1.0, s)]
     if k < 0:
         assert np.isfinite(mt[0]).sum() > 0 and np.isfinite(mt[1]).sum() == 0
@@ -291,7 +292,7 @@ def test_float32_in_float32_out():
         assert sphere.sphere_point(p0, v0, t1, c, r, m).dtype == f
     q1, e1, e2 = np.zeros(3, f), np.array([1, 0, 0], f), np.array([0, 1, 0], f)
     for m in triangle.METHODS:
-        assert all(x.dtype == f for x in triangle.triangle_hits(p0, v0, q1, e1, e2, m))
+        assert all(x.dtype == f for x in triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, m))
     for m in plane.METHODS:
         assert plane.plane_t(p0, v0, q1, np.array([0, 0, 1], f), m).dtype == f
     for m in refraction.METHODS:
@@ -340,7 +341,7 @@ def _far_eye_hits(dtype, dist, n=5000, seed=0):
     d = np.array([0.3, 0.2, 1.0]) + 0.3 * rng.uniform(-1, 1, (n, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
     o, d = (aim - dist * d).astype(dtype), d.astype(dtype)
-    t = triangle.triangle_hits(o, d, q1, q2 - q1, q3 - q1, q2=q2, q3=q3)[0]
+    t = triangle.triangle_hits(o, d, q1, q2, q3)[0]
     hit = np.isfinite(t)
     return tri, (q1, q2, q3), o[hit], d[hit], t[hit]
 
@@ -354,7 +355,7 @@ def test_offset_bound_with_the_segment_origin_prevents_self_hits(dist, dtype):
     n = np.where((d @ tri.normal > 0)[:, None], -tri.normal, tri.normal).astype(dtype)
     v1 = d - 2 * np.sum(d * n, axis=1)[:, None] * n
     po = Scene([tri], spawn="offset")._spawn(p, d, v1, n, o)
-    again = triangle.triangle_hits(po, v1, q1, q2 - q1, q3 - q1, q2=q2, q3=q3)[0]
+    again = triangle.triangle_hits(po, v1, q1, q2, q3)[0]
     assert not np.isfinite(again).any()
 
 
