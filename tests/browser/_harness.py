@@ -21,7 +21,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "tests" / "artifacts" / "browser"
-BUILD = ROOT / "tests" / "artifacts" / "browser-build"
+# One build folder per pytest process: two runs on one checkout (CI and a
+# developer) must not share or delete each other's servers' folders. pytest
+# never collects from a folder named build (its norecursedirs).
+BUILDS = ROOT / "tests" / "artifacts" / "build"
+BUILD = BUILDS / f"pid-{os.getpid()}"
 
 # Headless Chromium as seen to work here: no sandbox (root in a container), no
 # GPU, and none of the background traffic a fresh profile would start.

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import pytest
 
-from _harness import (ACTION_S, ARTIFACTS, BUILD, CHROMIUM_ARGS, NAVIGATION_S, NOTEBOOK_DIRS, ROOT,
-                      STALLS, Server, _is_loopback)
+from _harness import (ACTION_S, ARTIFACTS, BUILD, BUILDS, CHROMIUM_ARGS, NAVIGATION_S, NOTEBOOK_DIRS,
+                      ROOT, STALLS, Server, _alive, _is_loopback)
 
 HERE = Path(__file__).resolve().parent
 
@@ -79,10 +79,11 @@ def pytest_terminal_summary(terminalreporter):
 @pytest.fixture(scope="session")
 def build():
     """BUILD, emptied, with a copy of the course notebooks in BUILD/work."""
+    for stale in BUILDS.glob("pid-*"):  # left by a run that was killed
+        if not _alive(int(stale.name[4:])):
+            shutil.rmtree(stale, ignore_errors=True)
     shutil.rmtree(BUILD, ignore_errors=True)
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    for old in ARTIFACTS.glob("*.png"):
-        old.unlink()
     work = BUILD / "work"
     work.mkdir(parents=True)
     for name in NOTEBOOK_DIRS:
