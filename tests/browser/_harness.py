@@ -211,15 +211,18 @@ class Stall(AssertionError):
 
 
 def wait_until(what, predicate, timeout_s, interval_s=0.1):
-    """Poll predicate() until it returns something truthy; fail naming `what` after timeout_s."""
+    """Poll predicate() until it returns something truthy, and return that.
+
+    After timeout_s fail, naming `what` (a string, or a function giving one
+    at that moment, to say what the page showed when the wait gave up).
+    """
     deadline = time.monotonic() + timeout_s
-    last = None
     while True:
-        last = predicate()
-        if last:
-            return last
+        result = predicate()
+        if result:
+            return result
         if time.monotonic() > deadline:
-            raise AssertionError(f"gave up after {timeout_s} s waiting for {what}")
+            raise AssertionError(f"gave up after {timeout_s} s waiting for {what() if callable(what) else what}")
         time.sleep(interval_s)
 
 
@@ -294,7 +297,7 @@ class Panel:
         """Wait until the readout says `expected_text` and the picture differs from old_picture
         and has stopped changing (the last callback has drawn)."""
         expected = "\n".join(readout_lines(expected_text))
-        wait_until(f"the readout to read\n{expected}\n(it reads\n{self.text()})",
+        wait_until(lambda: f"the readout to read\n{expected}\nit reads\n{self.text()}",
                    lambda: self.text() == expected, timeout_s)
         wait_until("the picture to be redrawn", lambda: self.picture() != old_picture, timeout_s)
         settled = [self.picture(), time.monotonic()]

@@ -7,8 +7,10 @@ slider values. The sliders (description, default, range, step) and the
 readout function come from `lesson.widgets.PANELS`, the same table the panels
 are built from; the test checks the rendered sliders against it.
 
-JupyterLab opens the solutions (every cell runs); Voila serves the student
-copies in notebooks/, as the README tells an instructor to hand them out.
+JupyterLab opens the student copies in notebooks/ (whose unanswered stubs
+raise in cells tagged `raises-exception`; the rest must run) and the
+solutions; Voila serves the student copies, as the README tells an
+instructor to hand them out.
 """
 
 import pytest
@@ -65,9 +67,10 @@ def _run(panel, name, panel_name, keyboard, drag, shot):
         shot("search")
 
 
+@pytest.mark.parametrize("folder", ["notebooks", "solutions"])
 @pytest.mark.parametrize("name, panel_name, keyboard, drag", COURSE, ids=[c[0] for c in COURSE])
-def test_lab(page, lab, lab_shutdown, shot, name, panel_name, keyboard, drag):
-    panel = open_lab(page, lab, _notebook("solutions", name))
+def test_lab(page, lab, lab_shutdown, shot, folder, name, panel_name, keyboard, drag):
+    panel = open_lab(page, lab, _notebook(folder, name))
     _run(panel, name, panel_name, keyboard, drag, shot)
 
 
