@@ -17,13 +17,13 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     surface can never meet that surface again, nor can a ray leaving a sphere
     outwards (a sphere is convex); both are skipped for the next segment. A ray
     leaving a sphere inwards (a mirror's inner wall, or light refracted into
-    glass) meets it again only at its far root t2, which is accepted and the
-    near root ignored. No epsilon, so nothing depends on the scale of the
-    coordinates: it works at 1e6 and at 1e12. Other surfaces through the same
-    point (a neighbour sharing an edge, the other mirror of a corner) are seen
-    from the new origin p1 - delta v0, backed up along the incoming ray by a
-    few units in the last place of the scene's coordinates, so that it lies
-    on the side of them the light came from.
+    glass) meets it again only at its far root t2, which is accepted (taken
+    from p1 itself) and the near root ignored. No epsilon, so nothing depends
+    on the scale of the coordinates: it works at 1e6 and at 1e12. Other
+    surfaces through the same point (a neighbour sharing an edge, the other
+    mirror of a corner) are seen from the new origin p1 - delta v0, backed up
+    along the incoming ray by a few units in the last place of the scene's
+    coordinates, so that it lies on the side of them the light came from.
     Where it fails: two different surfaces closer together than delta
     (~4e-15 of the scene's size), and non-convex curved surfaces (none here).
 "offset" moves the new origin off the surface along the normal, by a bound on
@@ -35,9 +35,7 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     the rounding of the sum cannot undo the offset. Where it fails: at a
     concave seam (a corner reflector hit next to its edges), where p1 lies
     within rounding of the neighbouring mirror and may be behind it; a kernel
-    whose error exceeds the bound (the textbook sphere far away); and, while the
-    tracer does not pass `o` to `_spawn`, a first segment from an eye much
-    farther from the origin than the scene is large.
+    whose error exceeds the bound (the textbook sphere far away).
 "t_min" accepts only t > t_min (1e-9 by default) for every surface, as Ray
     Tracing in One Weekend does with its 0.001: simple, but the rounding of p1
     grows with the coordinates, so a fixed t_min fails far from the origin.
@@ -57,9 +55,9 @@ SPAWN = ("exclude", "offset", "t_min")
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.report, corner cube aimed at its seams): 2 loses rays, 4 and up
-# return every one. Each bounce shifts the path by up to delta, so a larger
-# value costs accuracy over long paths (1000 bounces in a mirror sphere: the
-# angle drifts by ~1.3e-13 per unit of SPAWN_ULPS); 16 keeps a factor 8 margin.
+# return every one. A bounce from one surface to another moves the path
+# sideways by up to delta, so a larger value costs accuracy over long paths;
+# 16 keeps a factor 8 margin.
 SPAWN_ULPS = 16
 # "offset": the error bound of a hit point is gamma(OFFSET_ULPS) times the
 # magnitudes involved (see the module docstring).
