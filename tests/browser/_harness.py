@@ -354,7 +354,7 @@ def open_lab(page, lab, path, timeout_s=45):
     return panel
 
 
-def open_voila(page, voila, path, kernels, stall_s=10, timeout_s=50):
+def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50):
     """Open `path` as a Voila app and wait for its panel; returns (Panel, stalls).
 
     The id of each kernel Voila starts for the page is appended to `kernels`
@@ -362,7 +362,7 @@ def open_voila(page, voila, path, kernels, stall_s=10, timeout_s=50):
 
     Voila streams the page while it runs the notebook and shows "Executing k
     of n". If that text stays the same for stall_s seconds (the slowest course
-    cell takes about 2 s) the run has stalled: the stall is recorded in
+    cell takes about 2 s; stall_s must stay below VOILA_TIMEOUT) the run has stalled: the stall is recorded in
     `stalls` and STALLS (printed in the terminal summary). The test then waits
     as a student would, for voila.json's cell timeout (VOILA_TIMEOUT) plus 5 s:
     if the run goes on, the note says it recovered; if Voila gives up on the
