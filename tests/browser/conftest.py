@@ -65,9 +65,20 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
     setattr(item, f"report_{report.when}", report)
+    if HERE in Path(str(item.path)).resolve().parents and not report.skipped:
+        TIMES[item.nodeid] = TIMES.get(item.nodeid, 0.0) + report.duration
+
+
+TIMES = {}  # seconds per browser test, setup + call + teardown
 
 
 def pytest_terminal_summary(terminalreporter):
+    if TIMES:
+        terminalreporter.section("browser test times (setup + call + teardown)")
+        lines = [f"{seconds:6.1f} s  {nodeid}" for nodeid, seconds in TIMES.items()]
+        for line in lines:
+            terminalreporter.write_line(line)
+        (ARTIFACTS / "times.txt").write_text("\n".join(lines) + "\n")
     if STALLS:
         terminalreporter.section("Voila stalls")
         for line in STALLS:
