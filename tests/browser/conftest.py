@@ -138,9 +138,23 @@ def voila(build):
 def browser(build):
     from playwright.sync_api import sync_playwright
 
-    env = dict(os.environ, TMPDIR=str(BUILD / "tmp"))
-    (BUILD / "tmp").mkdir(exist_ok=True)
-    pw = sync_playwright().start()
+    # Playwright's driver makes the fresh profile under its TMPDIR, and Chromium
+    # keeps crash reports under XDG_CONFIG_HOME: both go under BUILD.
+    private = {"TMPDIR": BUILD / "tmp", "XDG_CONFIG_HOME": BUILD / "xdg-config",
+               "XDG_CACHE_HOME": BUILD / "xdg-cache"}
+    saved = {var: os.environ.get(var) for var in private}
+    for var, folder in private.items():
+        folder.mkdir(parents=True, exist_ok=True)
+        os.environ[var] = str(folder)
+    try:  # the driver copies the environment when it starts
+        pw = sync_playwright().start()
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+    env = dict(os.environ, **{var: str(folder) for var, folder in private.items()})
     try:
         chromium = pw.chromium.launch(executable_path=shutil.which("chromium"), headless=True,
                                       args=CHROMIUM_ARGS, env=env, timeout=NAVIGATION_S * 1000)
