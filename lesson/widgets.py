@@ -14,7 +14,8 @@ What a panel is made of (the same in every panel)
 - the picture: a matplotlib figure drawn with the inline backend into an
   `ipywidgets.Output`, so every redraw replaces the `.widget-output img`;
 - the readout: an `ipywidgets.HTML` with CSS class `lesson-readout`, whose value
-  is ``<pre class="lesson-readout-text">`` + the readout text + ``</pre>``;
+  is ``<pre class="lesson-readout-text" style=...>`` + the readout text + ``</pre>``
+  (the style keeps it monospace in Voila, whose page styles <pre> otherwise);
   the text is plain lines ``name = value``, numbers to 4 decimals, vectors as
   ``(x, y, z)``, e.g. ``t = 2.8284``. Its innerText equals the string the
   readout function returns.
@@ -431,13 +432,17 @@ PANELS = {
 }
 
 
+# Voila's page styles <pre> in a proportional font: ask for the code font.
+_MONOSPACE = 'style="font-family: var(--jp-code-font-family, monospace)"'
+
+
 def readout_html(text):
     """The readout widget's value for `text`: the lines, escaped, in a <pre>.
 
     >>> readout_html("t = 1.0000")
-    '<pre class="lesson-readout-text">t = 1.0000</pre>'
+    '<pre class="lesson-readout-text" style="font-family: var(--jp-code-font-family, monospace)">t = 1.0000</pre>'
     """
-    return f'<pre class="lesson-readout-text">{html.escape(text)}</pre>'
+    return f'<pre class="lesson-readout-text" {_MONOSPACE}>{html.escape(text)}</pre>'
 
 
 def html_text(value):
