@@ -150,8 +150,8 @@ class Scene:
             keys.setdefault(key, []).append(k)
         self._groups = [_GROUPS[kind][0](self.objects, index, method)
                         for (kind, method), index in keys.items()]
-        # Per object: its group's position and its index within the group; the
-        # extra last entry answers for "no object" (-1).
+        # Per object: its index within its group; the extra last entry answers
+        # for "no object" (-1).
         self._local = np.full(len(self.objects) + 1, -1)
         for g in self._groups:
             self._local[g.index] = np.arange(len(g.index))
