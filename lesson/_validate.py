@@ -44,6 +44,25 @@ def directions(value, name, dtype=None):
     return a / np.linalg.norm(a, axis=-1, keepdims=True)
 
 
+def one_vector(value, name, dtype=None):
+    """`vectors`, for exactly one vector of shape (3,)."""
+    a = vectors(value, name, dtype)
+    if a.shape != (3,):
+        raise InputError(f"{name} must be one vector of shape (3,), got shape {a.shape}")
+    return a
+
+
+def one_direction(value, name, dtype=None):
+    """`directions`, for exactly one vector of shape (3,)."""
+    return directions(one_vector(value, name, dtype), name)
+
+
+def one_ray(p0, v0):
+    """One ray: p0 a finite point, v0 scaled to unit length, both of shape (3,)."""
+    p0 = one_vector(p0, "p0")
+    return p0, one_direction(v0, "v0", dtype=p0.dtype)
+
+
 def positive(value, name, dtype=np.float64):
     """`value` as a finite number (or array of them) greater than zero."""
     try:

@@ -62,12 +62,8 @@ def intersect_plane(p0, v0, n):
     >>> intersect_plane([0, 0, 2], [1, 0, -1], [0, 0, 1])
     Hit(t=2.8284, point=(2.0000, 0.0000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.7071, 0.0000, 0.7071))
     """
-    p0 = _validate.vectors(p0, "p0")
-    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
-    n = _validate.directions(n, "n", dtype=p0.dtype)
-    for name, a in (("p0", p0), ("v0", v0), ("n", n)):
-        if a.ndim != 1:
-            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
+    p0, v0 = _validate.one_ray(p0, v0)
+    n = _validate.one_direction(n, "n", dtype=p0.dtype)
     t = plane_t(p0, v0, np.zeros_like(p0), n)
     if not np.isfinite(t):
         return None

@@ -121,13 +121,9 @@ def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
     >>> intersect_sphere([0, 0, -5], [0, 0, 1], 1)
     Hit(t=4.0000, point=(0.0000, 0.0000, -1.0000), normal=(0.0000, 0.0000, -1.0000), direction=(0.0000, 0.0000, -1.0000))
     """
-    p0 = _validate.vectors(p0, "p0")
-    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
-    center = _validate.vectors(center, "center", dtype=p0.dtype)
+    p0, v0 = _validate.one_ray(p0, v0)
+    center = _validate.one_vector(center, "center", dtype=p0.dtype)
     r = _validate.positive(r, "r", dtype=p0.dtype)
-    for name, a in (("p0", p0), ("v0", v0), ("center", center)):
-        if a.ndim != 1:
-            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
     if r.ndim:
         raise _validate.InputError(f"r must be one number, got shape {r.shape}")
     t = first_root(*sphere_roots(p0, v0, center, r, method))

@@ -27,14 +27,11 @@ class Plane:
         if method not in plane.METHODS:
             raise _validate.InputError(f"method must be one of {plane.METHODS}, got {method!r}")
         self.method = method
-        self.point = _validate.vectors(point, "point", dtype=np.float64)
-        self.normal = _validate.directions(normal, "normal", dtype=np.float64)
-        for name, a in (("point", self.point), ("normal", self.normal)):
-            if a.shape != (3,):
-                raise _validate.InputError(f"{name} must have shape (3,), got {a.shape}")
+        self.point = _validate.one_vector(point, "point", dtype=np.float64)
+        self.normal = _validate.one_direction(normal, "normal", dtype=np.float64)
 
     def intersect(self, p0, v0):
-        p0, v0 = _one_ray(p0, v0)
+        p0, v0 = _validate.one_ray(p0, v0)
         t = plane.plane_t(p0, v0, self.point, self.normal, self.method)
         return make_hit(p0, v0, t, self.normal) if np.isfinite(t) else None
 
@@ -59,9 +56,7 @@ class Sphere:
     kind = "sphere"
 
     def __init__(self, center, r, glass=None, method="robust"):
-        self.center = _validate.vectors(center, "center", dtype=np.float64)
-        if self.center.shape != (3,):
-            raise _validate.InputError(f"center must have shape (3,), got {self.center.shape}")
+        self.center = _validate.one_vector(center, "center", dtype=np.float64)
         r = _validate.positive(r, "r")
         glass = None if glass is None else _validate.positive(glass, "glass")
         for name, a in (("r", r), ("glass", glass)):
@@ -96,12 +91,8 @@ class Triangle:
 
     def __init__(self, q1, q2, q3, method="watertight"):
         self.q1, self.q2, self.q3 = (
-            _validate.vectors(q, name, dtype=np.float64)
+            _validate.one_vector(q, name, dtype=np.float64)
             for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
-        for name in ("q1", "q2", "q3"):
-            if getattr(self, name).shape != (3,):
-                raise _validate.InputError(
-                    f"{name} must have shape (3,), got {getattr(self, name).shape}")
         self.normal = triangle.triangle_normal(self.q1, self.q2, self.q3)
         if method not in triangle.METHODS:
             raise _validate.InputError(
@@ -117,11 +108,3 @@ class Triangle:
     def __repr__(self):
         return f"Triangle({self.q1.tolist()}, {self.q2.tolist()}, {self.q3.tolist()})"
 
-
-def _one_ray(p0, v0):
-    p0 = _validate.vectors(p0, "p0")
-    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
-    if p0.shape != (3,) or v0.shape != (3,):
-        raise _validate.InputError(
-            f"p0 and v0 must each be one vector of shape (3,), got {p0.shape} and {v0.shape}")
-    return p0, v0

@@ -177,13 +177,9 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
     >>> intersect_triangle([0.2, 0.3, 1], [0, 0, -1], [0, 0, 0], [1, 0, 0], [0, 1, 0])
     Hit(t=1.0000, point=(0.2000, 0.3000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.0000, 0.0000, 1.0000), barycentric=(0.2000, 0.3000))
     """
-    p0 = _validate.vectors(p0, "p0")
-    v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
-    q1, q2, q3 = (_validate.vectors(q, name, dtype=p0.dtype)
+    p0, v0 = _validate.one_ray(p0, v0)
+    q1, q2, q3 = (_validate.one_vector(q, name, dtype=p0.dtype)
                   for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
-    for name, a in (("p0", p0), ("v0", v0), ("q1", q1), ("q2", q2), ("q3", q3)):
-        if a.ndim != 1:
-            raise _validate.InputError(f"{name} must be one vector of shape (3,), got {a.shape}")
     n = triangle_normal(q1, q2, q3)
     t1, t2, t3 = triangle_hits(p0, v0, q1, q2, q3, method)
     if not np.isfinite(t1):
