@@ -51,9 +51,8 @@ def compute(case, method, dtype):
             hit = bool(np.isfinite(t))
             if not hit:
                 return {"hit": False}
-            point = sphere.sphere_point(x["p0"], x["v0"], t, x["center"], x["r"], method)
-            normal = (sphere.sphere_offset(x["p0"], x["v0"], t, x["center"], x["r"])
-                      if method == "robust" else point - x["center"])
+            point, normal = sphere.sphere_surface(x["p0"], x["v0"], t, x["center"], x["r"],
+                                                  method)
         elif case.kind == "triangle":
             q1, q2, q3 = x["q1"], x["q2"], x["q3"]
             t = triangle.triangle_hits(x["p0"], x["v0"], q1, q2, q3, method)[0]
@@ -217,8 +216,8 @@ def time_method(case, method, dtype, n, repeat=3):
         if case.kind == "sphere":
             t = sphere.first_root(*sphere.sphere_roots(x["p0"], x["v0"], x["center"], x["r"],
                                                        method))
-            return sphere.sphere_point(x["p0"], x["v0"], np.where(np.isfinite(t), t, 0),
-                                       x["center"], x["r"], method)
+            return sphere.sphere_surface(x["p0"], x["v0"], np.where(np.isfinite(t), t, 0),
+                                         x["center"], x["r"], method)
         if case.kind == "triangle":
             q1, q2, q3 = x["q1"], x["q2"], x["q3"]
             return triangle.triangle_hits(x["p0"], x["v0"], q1, q2, q3, method)

@@ -382,13 +382,8 @@ class _Spheres(_Group):
 
     def surface(self, o, d, t, j):
         c, r = self.arrays(o.dtype)
-        if self.method == "robust":
-            # p1 - c built without subtracting |p0 - c|-sized numbers: the
-            # normal of a far sphere keeps its digits.
-            rel = sphere.sphere_offset(o, d, t, c[j], r[j])
-            return c[j] + rel, unit(rel)
-        point = sphere.sphere_point(o, d, t, c[j], r[j], self.method)
-        return point, unit(point - c[j])
+        point, rel = sphere.sphere_surface(o, d, t, c[j], r[j], self.method)
+        return point, unit(rel)
 
 
 _GROUPS = {"plane": (_Planes, plane.METHODS), "sphere": (_Spheres, sphere.METHODS),

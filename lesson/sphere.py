@@ -80,11 +80,17 @@ def first_root(t1, t2, t_min=0):
     return np.where(t1 > t_min, t1, np.where(t2 > t_min, t2, np.inf))
 
 
-def sphere_point(p0, v0, t, center, r, method="robust"):
-    """The hit point p0 + t v0; the robust method builds it as center + `sphere_offset`."""
+def sphere_surface(p0, v0, t, center, r, method="robust"):
+    """(p1, p1 - center) for the root t: the hit point and the unnormalised outward normal.
+
+    The robust method builds p1 - center with `sphere_offset` and p1 from it;
+    the others take p1 = p0 + t v0 and subtract the centre.
+    """
     if method == "robust":
-        return center + sphere_offset(p0, v0, t, center, r)
-    return p0 + t[..., None] * v0 if np.ndim(t) else p0 + t * v0
+        rel = sphere_offset(p0, v0, t, center, r)
+        return center + rel, rel
+    point = p0 + t[..., None] * v0 if np.ndim(t) else p0 + t * v0
+    return point, point - center
 
 
 def sphere_offset(p0, v0, t, center, r):
@@ -129,8 +135,7 @@ def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
     t = first_root(*sphere_roots(p0, v0, center, r, method))
     if not np.isfinite(t):
         return None
-    point = sphere_point(p0, v0, t, center, r, method)
-    rel = sphere_offset(p0, v0, t, center, r) if method == "robust" else point - center
+    point, rel = sphere_surface(p0, v0, t, center, r, method)
     return make_hit(p0, v0, t, rel / np.sqrt(rel @ rel), point=point)
 
 

@@ -289,7 +289,7 @@ def test_float32_in_float32_out():
     for m in sphere.METHODS:
         t1, t2 = sphere.sphere_roots(p0, v0, c, r, m)
         assert t1.dtype == t2.dtype == f
-        assert sphere.sphere_point(p0, v0, t1, c, r, m).dtype == f
+        assert all(x.dtype == f for x in sphere.sphere_surface(p0, v0, t1, c, r, m))
     q1, e1, e2 = np.zeros(3, f), np.array([1, 0, 0], f), np.array([0, 1, 0], f)
     for m in triangle.METHODS:
         assert all(x.dtype == f for x in triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, m))
