@@ -65,21 +65,32 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
     setattr(item, f"report_{report.when}", report)
-    if HERE in Path(str(item.path)).resolve().parents and not report.skipped:
+    if HERE not in Path(str(item.path)).resolve().parents:
+        return
+    if report.skipped:  # a skipped test still reports a teardown: leave it out of the times
+        SKIPPED.add(item.nodeid)
+    elif item.nodeid not in SKIPPED:
         TIMES[item.nodeid] = TIMES.get(item.nodeid, 0.0) + report.duration
 
 
-TIMES = {}  # seconds per browser test, setup + call + teardown
+TIMES = {}  # seconds per browser test that ran, setup + call + teardown
+SKIPPED = set()
 
 
 def pytest_terminal_summary(terminalreporter):
+    reason = _missing()
+    if reason and SKIPPED:  # say how to get them, not only that they were skipped
+        terminalreporter.section("browser tests")
+        terminalreporter.write_line(f"{len(SKIPPED)} browser tests skipped: {reason}")
     if TIMES:
         terminalreporter.section("browser test times (setup + call + teardown)")
         lines = [f"{seconds:6.1f} s  {nodeid}" for nodeid, seconds in TIMES.items()]
         for line in lines:
             terminalreporter.write_line(line)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
         (ARTIFACTS / "times.txt").write_text("\n".join(lines) + "\n")
     if STALLS:
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
         terminalreporter.section("Voila stalls")
         for line in STALLS:
             terminalreporter.write_line(line)
