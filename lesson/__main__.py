@@ -1,5 +1,13 @@
 """`python -m lesson ...`: see lesson.cli."""
 
-from .cli import main
+import sys
 
-raise SystemExit(main())
+try:
+    from .cli import main
+
+    status = main()
+except KeyboardInterrupt:  # Ctrl-C outside main's own handler (while importing)
+    if sys.stderr is not None:
+        sys.stderr.write("interrupted\n")
+    status = 130
+raise SystemExit(status)

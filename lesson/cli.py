@@ -3,72 +3,221 @@
     python -m lesson trace examples/exercise4.json            # the table, 4 decimals
     python -m lesson trace examples/exercise4.json --json     # machine-readable
     python -m lesson trace exercise6                          # a scene shipped with lesson
+    python -m lesson trace - < scene.json                     # the scene on standard input
     python -m lesson report --quick                           # error against run time
 
-Bad input (a malformed scene, a zero direction) is one line on stderr and exit
-status 2.
+Bad input (a malformed scene file, a zero direction, an option out of range)
+is one line on stderr naming the file or the option, and exit status 2; see
+`lesson.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
+at most 100000). `--digits` is 0 to 17, `--max-bounces` 0 to 100000.
+
+The report needs mpmath; without it, it says so in one line,
+`error: the report needs mpmath: pip install "lesson[report]"`, exit status 2.
+Its `--out DIR` is checked before the run starts; without matplotlib the plot
+is skipped with a note.
+
+Exit status: 0 done, 2 bad input (or an internal error: one line that says it
+is a bug in lesson; LESSON_DEBUG=1 shows the traceback), 130 interrupted
+(Ctrl-C: the line `interrupted`), 141 the reader of stdout went away
+(`| head -1`: a quiet exit, like a program killed by SIGPIPE).
 """
 
 import argparse
 import json
+import os
+import re
 import sys
 from importlib.resources import files
-from pathlib import Path
 
 from ._validate import InputError
 
+MAX_DIGITS = 17  # decimals in the table: float64 needs at most 17 significant digits
+SHIPPED = ("exercise4", "exercise6")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: `prog: error: message (see --help)`, exit 2."""
+
+    def error(self, message):
+        _say(f"{self.prog}: error: {message} (see {self.prog} --help)")
+        raise SystemExit(2)
+
+
+def bounded_int(low, high, what):
+    """An argparse type: an integer from low to high, named `what` in the error."""
+    def parse(text):
+        try:
+            if len(text) > 40:
+                raise ValueError
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{what} must be an integer from {low} to {high}, got {text[:40]!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"{what} must be an integer from {low} to {high}, got {value}")
+        return value
+    parse.__name__ = what
+    return parse
+
+
+def build_parser():
+    """The argument parser of `python -m lesson`."""
+    from .scenefile import MAX_BOUNCES
+
+    parser = _Parser(prog="python -m lesson", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    trace = sub.add_parser("trace", help="trace the ray of a scene file and print its bounces")
+    trace.add_argument("scene", help="a scene JSON file, the name of a shipped example "
+                                     f"({', '.join(SHIPPED)}), or - for standard input")
+    trace.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    trace.add_argument("--digits", type=bounded_int(0, MAX_DIGITS, "digits"), default=4,
+                       help=f"decimals in the table, 0 to {MAX_DIGITS} (default 4)")
+    trace.add_argument("--max-bounces", type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
+                       default=None, help=f"override the scene's max_bounces (0 to {MAX_BOUNCES})")
+    report = sub.add_parser("report", help="error against run time of every method")
+    from . import report as report_module
+
+    report_module.add_arguments(report)
+    return parser
+
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m lesson", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    trace = sub.add_parser("trace", help="trace the ray of a scene file and print its bounces")
-    trace.add_argument("scene", help="a scene JSON file, or the name of a shipped example "
-                                     "(exercise4, exercise6)")
-    trace.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    trace.add_argument("--digits", type=int, default=4, help="decimals in the table (default 4)")
-    trace.add_argument("--max-bounces", type=int, default=None,
-                       help="override the scene's max_bounces")
-    report = sub.add_parser("report", help="error against run time of every method")
+    """Run the command line on `argv` (default sys.argv[1:]); returns the exit status.
+
+    Errors in the arguments raise SystemExit(2) after one line on stderr, as
+    argparse does.
+    """
+    args = None
     try:
-        from . import report as report_module
-    except ImportError:  # the numerics report is optional
-        report_module = None
-    if report_module is not None:
-        report_module.add_arguments(report)
-    args = parser.parse_args(argv)
-    try:
+        args = build_parser().parse_args(argv)
         if args.command == "trace":
             return _trace(args)
-        if report_module is None:
-            raise InputError("the report is not available in this version")
-        return report_module.run(args)
+        from . import report
+
+        return report.run(args)
     except InputError as e:
-        print(f"error: {e}", file=sys.stderr)
+        _say(f"error: {e}")
+        return 2
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141
+    except KeyboardInterrupt:
+        _say("interrupted")
+        return 130
+    except MemoryError:
+        _say("error: out of memory")
+        return 2
+    except Exception as e:  # a last resort: one line, but say that it is a bug
+        if os.environ.get("LESSON_DEBUG"):
+            raise
+        scene = getattr(args, "scene", None)
+        where = f"{_display(scene)}: " if scene is not None else ""
+        _say(f"error: {where}internal error ({type(e).__name__}: {_one_line(e)}); this is a bug "
+             "in lesson, please report it (LESSON_DEBUG=1 shows the traceback)")
         return 2
 
 
 def _trace(args):
-    from .scenefile import load_scene
+    import numpy as np
 
-    path = Path(args.scene)
-    if not path.exists() and not path.suffix:
-        shipped = files("lesson") / "examples" / f"{args.scene}.json"
-        if shipped.is_file():
-            path = shipped
+    from .scenefile import SceneFileError, load_scene
+
+    path = _scene_path(args.scene)
+    name = _display(path)
     scene, p0, v0, max_bounces = load_scene(path)
     if args.max_bounces is not None:
         max_bounces = args.max_bounces
-    result = scene.trace(p0, v0, max_bounces=max_bounces)
+    if max_bounces * len(scene.objects) > 10**6 and sys.stderr is not None \
+            and sys.stderr.isatty():
+        _say(f"tracing up to {max_bounces} bounces among {len(scene.objects)} objects "
+             "(Ctrl-C stops) ...")
+    try:
+        with np.errstate(all="ignore"):
+            result = scene.trace(p0, v0, max_bounces=max_bounces)
+    except SceneFileError:
+        raise
+    except InputError as e:
+        raise SceneFileError(f"{name}: {e}") from None
+    finite = (np.all(np.isfinite(result.points), axis=1)
+              & np.all(np.isfinite(result.directions), axis=1))
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise SceneFileError(f"{name}: the trace overflowed float64 at event {k + 1} (are the "
+                             "coordinates too large?)")
+    out = sys.stdout
+    if out is None:
+        return 0
     if args.json:
-        json.dump({
-            "p0": result.p0.tolist(), "v0": result.v0.tolist(), "bounces": len(result),
-            "events": [
-                {"index": int(j), "event": e, "point": p.tolist(), "direction": v.tolist()}
-                for p, v, j, e in zip(result.points, result.directions, result.hits,
-                                      result.events)],
-        }, sys.stdout, indent=2)
-        print()
+        _write_json(out, result)
     else:
-        print(f"{len(result)} bounce(s); object k is the k-th in the file")
-        print(result.table(args.digits))
+        out.write(f"{len(result)} bounce(s); object k is the k-th in the file\n")
+        out.write(result.table(args.digits) + "\n")
+    out.flush()
     return 0
+
+
+def _write_json(out, result):
+    """The path as strict JSON (allow_nan=False), written event by event."""
+    def dumps(x):
+        return json.dumps(x, allow_nan=False)
+
+    out.write("{\n")
+    out.write(f'  "p0": {dumps(result.p0.tolist())},\n')
+    out.write(f'  "v0": {dumps(result.v0.tolist())},\n')
+    out.write(f'  "bounces": {len(result)},\n')
+    out.write('  "events": [')
+    for k, (p, v, j, e) in enumerate(zip(result.points, result.directions, result.hits,
+                                         result.events)):
+        event = {"index": int(j), "event": e, "point": p.tolist(), "direction": v.tolist()}
+        out.write(("," if k else "") + "\n    " + dumps(event))
+    out.write("\n  ]\n}\n" if len(result) else "]\n}\n")
+
+
+def _scene_path(scene):
+    """The file to read: `scene` itself, or a shipped example by its name."""
+    if scene == "-":
+        return scene
+    if re.fullmatch(r"[A-Za-z0-9_-]+", scene):
+        try:
+            exists = os.path.lexists(scene)
+        except (OSError, ValueError):
+            exists = True
+        shipped = files("lesson") / "examples" / f"{scene}.json"
+        if not exists and shipped.is_file():
+            return shipped
+    return scene
+
+
+def _display(scene):
+    from .scenefile import display_name
+
+    return "<stdin>" if scene == "-" else display_name(scene)
+
+
+def _one_line(e):
+    text = " ".join(str(e).split())
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _say(line):
+    """One line on stderr (if there is a stderr)."""
+    stream = sys.stderr
+    if stream is None:
+        return
+    try:
+        stream.write(line + "\n")
+        stream.flush()
+    except (OSError, ValueError):
+        pass
+
+
+def _quiet_stdout():
+    """After a broken pipe: point stdout at /dev/null so that the interpreter's
+    last flush cannot raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass

@@ -12,103 +12,351 @@
       "spawn": "exclude"
     }
 
-"glass" (a sphere's refractive index), "max_bounces", "methods" and "spawn"
-are optional. Every mistake raises `SceneFileError`, naming the file and the
-field.
+"glass" (a sphere's refractive index; null: a mirror), "max_bounces",
+"methods", "spawn" and "description" (a string) are optional. Every mistake
+raises `SceneFileError`, one line naming the file and the field.
+
+What is accepted, and what is refused:
+
+- Text: UTF-8, with or without a byte order mark, or UTF-16 / UTF-32 with a
+  byte order mark (what PowerShell's `>` writes). Never the locale's encoding.
+  Anything else ("binary junk") is refused as not UTF-8 or UTF-16 text.
+- Size: at most `MAX_BYTES` (10 MiB); a larger file, or an endless stream such
+  as /dev/zero, is refused after reading MAX_BYTES + 1 bytes. A FIFO nobody
+  writes to is refused after `FIFO_WAIT` seconds. "-" reads standard input.
+- Strict JSON: no NaN / Infinity tokens, no duplicate keys, nesting no deeper
+  than Python's json can decode.
+- Numbers: a JSON number (never a string such as "1", never true / false),
+  finite as a float64: 1e400 and an integer hundreds of digits long are "too
+  large". Points and vectors are lists of exactly three numbers.
+- "max_bounces": an integer from 0 to `MAX_BOUNCES` (100000). A ray trapped
+  between two mirrors bounces until then: at the limit that is about 5 s and
+  100 MB of memory (measured, two parallel planes).
 """
 
 import json
+import math
+import os
+import re
+import select
+import stat
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from . import _validate
 from ._validate import InputError
 from .scene import Scene
 from .surfaces import Plane, Sphere, Triangle
+
+MAX_BYTES = 10 * 2**20   # the largest scene file read, in bytes (10 MiB)
+MAX_BOUNCES = 100_000    # the largest max_bounces, in the file or on the command line
+MAX_DIGITS = 400         # an integer longer than this is "too large" (float64 ends at 309)
+FIFO_WAIT = 3.0          # seconds to wait for the first byte from a FIFO
 
 FIELDS = {
     "plane": (Plane, ("point", "normal"), ()),
     "sphere": (Sphere, ("center", "r"), ("glass",)),
     "triangle": (Triangle, ("q1", "q2", "q3"), ()),
 }
+VECTORS = {"point", "normal", "center", "q1", "q2", "q3"}
 TOP = {"objects", "ray", "max_bounces", "methods", "spawn", "description"}
+_BOMS = ((b"\x00\x00\xfe\xff", "utf-32-be"), (b"\xff\xfe\x00\x00", "utf-32-le"),
+         (b"\xef\xbb\xbf", "utf-8-sig"), (b"\xfe\xff", "utf-16-be"), (b"\xff\xfe", "utf-16-le"))
 
 
 class SceneFileError(InputError):
     """A scene file that cannot be read: the message names the file and the field."""
 
 
+def display_name(path):
+    """`path` as text for a one-line message: control characters and
+    undecodable bytes escaped, so a file name never breaks the line."""
+    name = os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
+    return name if name.isprintable() else repr(name)[1:-1]
+
+
 def load_scene(path):
     """Read a scene file: returns (scene, p0, v0, max_bounces).
+
+    `path` is a file name, "-" for standard input, or an importlib.resources
+    Traversable.
 
     >>> from importlib.resources import files
     >>> scene, p0, v0, max_bounces = load_scene(files("lesson") / "examples" / "exercise4.json")
     >>> len(scene.objects), p0, v0, max_bounces
-    (2, [1, 0, -2], [1, 1, 5], 100)
+    (2, [1.0, 0.0, -2.0], [1.0, 1.0, 5.0], 100)
     """
-    name = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise SceneFileError(f"{name}: cannot read the scene file ({e.strerror})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise SceneFileError(f"{name}: not valid JSON ({e.msg} at line {e.lineno})") from None
+    name = "<stdin>" if path == "-" else display_name(path)
+    data = decode(read_bytes(path, name), name)
     return parse_scene(data, name)
+
+
+# === Bytes: at most MAX_BYTES of them === #
+
+def read_bytes(path, name=None):
+    """The bytes of `path` ("-": standard input), refusing more than MAX_BYTES."""
+    name = display_name(path) if name is None else name
+    try:
+        if path == "-":
+            stream = sys.stdin.buffer if sys.stdin is not None else None
+            if stream is None:
+                raise SceneFileError(f"{name}: there is no standard input to read")
+            return _limited(stream.read, name)
+        if not isinstance(path, (str, bytes, os.PathLike)):  # a Traversable
+            with path.open("rb") as f:
+                return _limited(f.read, name)
+        return _read_file(path, name)
+    except SceneFileError:
+        raise
+    except OSError as e:
+        reason = e.strerror or str(e)
+        raise SceneFileError(f"{name}: cannot read the scene file ({reason})") from None
+    except ValueError as e:  # an embedded NUL byte in the name, and the like
+        raise SceneFileError(f"{name}: cannot read the scene file ({e})") from None
+
+
+def _read_file(path, name):
+    if os.fspath(path) in ("", b""):
+        raise SceneFileError("'': cannot read the scene file (an empty file name)")
+    # O_NONBLOCK: opening a FIFO must not wait for a writer (it is cleared below).
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise SceneFileError(f"{name}: cannot read the scene file (it is a directory)")
+        if stat.S_ISFIFO(mode):
+            poll = select.poll()
+            poll.register(fd, select.POLLIN)
+            if not poll.poll(int(FIFO_WAIT * 1000)):
+                raise SceneFileError(f"{name}: cannot read the scene file (a FIFO that nothing "
+                                     f"was written to in {FIFO_WAIT:g} s)")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return _limited(f.read, name)
+    finally:
+        os.close(fd)
+
+
+def _limited(read, name):
+    chunks, size = [], 0
+    while size <= MAX_BYTES:
+        chunk = read(min(2**20, MAX_BYTES + 1 - size))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        size += len(chunk)
+    if size > MAX_BYTES:
+        raise SceneFileError(f"{name}: larger than {MAX_BYTES // 2**20} MiB, the limit for a "
+                             "scene file (lesson.scenefile.MAX_BYTES)")
+    return b"".join(chunks)
+
+
+# === Text, then strict JSON === #
+
+def decode(raw, name="scene"):
+    """Scene-file bytes to Python data: text by its byte order mark (UTF-8
+    without one), then strict JSON. Every failure is a SceneFileError."""
+    encoding = next((enc for bom, enc in _BOMS if raw.startswith(bom)), "utf-8")
+    try:
+        text = raw.decode(encoding)
+    except UnicodeDecodeError as e:
+        raise SceneFileError(f"{name}: not UTF-8 or UTF-16 text (read as {encoding}: byte "
+                             f"0x{raw[e.start]:02x} at offset {e.start} is invalid)") from None
+    if text.startswith("\ufeff"):  # utf-16-le / -be and utf-32 keep the mark
+        text = text[1:]
+    if not text.strip():
+        raise SceneFileError(f"{name}: the file is empty")
+    if "\x00" in text and encoding == "utf-8":
+        raise SceneFileError(f"{name}: not UTF-8 or UTF-16 text (it holds NUL bytes; "
+                             "UTF-16 needs a byte order mark)")
+    try:
+        return json.loads(text, parse_constant=_constant, parse_int=_int, parse_float=_float,
+                          object_pairs_hook=_object_pairs)
+    except json.JSONDecodeError as e:
+        raise SceneFileError(f"{name}: not valid JSON ({e.msg} at line {e.lineno} "
+                             f"column {e.colno})") from None
+    except _Refused as e:
+        raise SceneFileError(f"{name}: not valid JSON for a scene ({e})") from None
+    except RecursionError:
+        raise SceneFileError(f"{name}: not valid JSON for a scene (nested too deeply)") from None
+    except ValueError as e:  # e.g. Python's limit on the digits of an integer
+        raise SceneFileError(f"{name}: not valid JSON for a scene ({e})") from None
+
+
+class _Refused(ValueError):
+    pass
+
+
+class _TooLarge(str):
+    """A JSON number that does not fit a float64 (kept as its text)."""
+
+
+def _constant(token):
+    raise _Refused(f"{token} is not a JSON number; every number must be finite")
+
+
+def _int(text):
+    if len(text) > MAX_DIGITS:
+        return _TooLarge(f"an integer {len(text.lstrip('-'))} digits long")
+    return int(text)
+
+
+def _float(text):
+    x = float(text)
+    return x if math.isfinite(x) else _TooLarge(text[:20] + ("..." if len(text) > 20 else ""))
+
+
+def _object_pairs(pairs):
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise _Refused(f"the key {_short(key)} appears twice in one object")
+        out[key] = value
+    return out
+
+
+# === Values: type checks before anything reaches the library === #
+
+def _short(value, limit=60):
+    """repr(value), cut to `limit` characters (and safe on deep nesting)."""
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):
+        text = f"a deeply nested {type(value).__name__}"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+_KIND = {bool: "a boolean", str: "a string", list: "a list", dict: "an object",
+         type(None): "null"}
+
+
+def _what(value):
+    if isinstance(value, _TooLarge):
+        return f"{value}, too large"
+    kind = _KIND.get(type(value))
+    return f"{_short(value)}" + (f" ({kind})" if kind and value is not None else "")
+
+
+def number(value, where):
+    """A JSON number as a finite float: never a bool, a string or null."""
+    if isinstance(value, _TooLarge):
+        raise SceneFileError(f"{where} is too large: {value} (not finite as a float64)")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                     np.floating)):
+        raise SceneFileError(f"{where} must be a number, got {_what(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise SceneFileError(f"{where} is too large: {_short(value)} "
+                             "(not finite as a float64)") from None
+    if not math.isfinite(x):
+        raise SceneFileError(f"{where} must be finite, got {x!r}")
+    return x
+
+
+def vector(value, where):
+    """[x, y, z]: a list of exactly three numbers, as floats."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        shape = f"a list of {len(value)}" if isinstance(value, (list, tuple)) else _what(value)
+        raise SceneFileError(f"{where} must be a list of three numbers [x, y, z] (shape (3,)), "
+                             f"got {shape}")
+    return [number(x, f"{where}[{k}]") for k, x in enumerate(value)]
+
+
+def integer(value, where, low, high):
+    """An integer (not a bool, not 10.0) from low to high."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise SceneFileError(f"{where} must be an integer from {low} to {high}, "
+                             f"got {_what(value)}")
+    if not low <= value <= high:
+        raise SceneFileError(f"{where} must be an integer from {low} to {high}, "
+                             f"got {_short(value)}")
+    return int(value)
+
+
+def text(value, where, allowed=None):
+    if not isinstance(value, str):
+        raise SceneFileError(f"{where} must be a string"
+                             + (f", one of {list(allowed)}" if allowed else "")
+                             + f", got {_what(value)}")
+    return value
 
 
 def parse_scene(data, name="scene"):
     """Build (scene, p0, v0, max_bounces) from the decoded JSON `data`."""
     if not isinstance(data, dict):
-        raise SceneFileError(f"{name}: the top level must be an object with 'objects' and 'ray'")
+        raise SceneFileError(f"{name}: the top level must be an object with 'objects' and 'ray', "
+                             f"got {_what(data)}")
     unknown = set(data) - TOP
     if unknown:
-        raise SceneFileError(f"{name}: unknown field(s) {sorted(unknown)}; allowed: {sorted(TOP)}")
+        raise SceneFileError(f"{name}: unknown field(s) {_short(sorted(unknown), 200)}; "
+                             f"allowed: {sorted(TOP)}")
     for key in ("objects", "ray"):
         if key not in data:
             raise SceneFileError(f"{name}: missing field '{key}'")
+    if "description" in data:
+        text(data["description"], f"{name}: 'description'")
     if not isinstance(data["objects"], list) or not data["objects"]:
-        raise SceneFileError(f"{name}: 'objects' must be a non-empty list")
+        raise SceneFileError(f"{name}: 'objects' must be a non-empty list, "
+                             f"got {_what(data['objects'])}")
     objects = [_object(item, f"{name}: objects[{k}]") for k, item in enumerate(data["objects"])]
     ray = data["ray"]
     if not isinstance(ray, dict) or set(ray) != {"p0", "v0"}:
-        raise SceneFileError(f"{name}: 'ray' must be an object with exactly 'p0' and 'v0'")
-    if data.get("methods") is not None and not isinstance(data["methods"], dict):
-        raise SceneFileError(f"{name}: 'methods' must be an object such as "
-                             f"{{\"sphere\": \"robust\"}}, got {data['methods']!r}")
+        raise SceneFileError(f"{name}: 'ray' must be an object with exactly 'p0' and 'v0', "
+                             f"got {_what(ray)}")
+    p0 = vector(ray["p0"], f"{name}: ray.p0")
+    v0 = vector(ray["v0"], f"{name}: ray.v0")
+    if not any(v0):
+        raise SceneFileError(f"{name}: ray.v0 must not be zero, got {v0}")
+    methods = data.get("methods")
+    if methods is not None:
+        if not isinstance(methods, dict):
+            raise SceneFileError(f"{name}: 'methods' must be an object such as "
+                                 f"{{\"sphere\": \"robust\"}}, got {_what(methods)}")
+        for kind, method in methods.items():
+            if kind not in FIELDS:
+                raise SceneFileError(f"{name}: methods: unknown kind {_short(kind)}; "
+                                     f"the kinds are {sorted(FIELDS)}")
+            text(method, f"{name}: methods[{kind!r}]")
+    spawn = text(data.get("spawn", "exclude"), f"{name}: 'spawn'")
+    max_bounces = integer(data.get("max_bounces", 100), f"{name}: 'max_bounces'", 0, MAX_BOUNCES)
     try:
-        scene = Scene(objects, methods=data.get("methods"), spawn=data.get("spawn", "exclude"))
-    except (InputError, AttributeError, TypeError) as e:
-        raise SceneFileError(f"{name}: {e}") from None
-    max_bounces = data.get("max_bounces", 100)
-    if isinstance(max_bounces, bool) or not isinstance(max_bounces, int) or max_bounces < 0:
-        raise SceneFileError(f"{name}: 'max_bounces' must be an integer >= 0, got {max_bounces!r}")
-    try:
-        p0 = _validate.vectors(ray["p0"], "ray.p0")
-        _validate.directions(ray["v0"], "ray.v0")
-        if p0.shape != (3,) or np.shape(ray["v0"]) != (3,):
-            raise InputError("ray.p0 and ray.v0 must each be one point [x, y, z]")
+        scene = Scene(objects, methods=methods, spawn=spawn)
     except InputError as e:
         raise SceneFileError(f"{name}: {e}") from None
-    return scene, ray["p0"], ray["v0"], max_bounces
+    return scene, p0, v0, max_bounces
 
 
 def _object(item, where):
-    if not isinstance(item, dict) or item.get("type") not in FIELDS:
-        raise SceneFileError(f"{where} must be an object with 'type' one of {sorted(FIELDS)}")
-    cls, required, optional = FIELDS[item["type"]]
+    if not isinstance(item, dict):
+        raise SceneFileError(f"{where} must be an object with 'type' one of {sorted(FIELDS)}, "
+                             f"got {_what(item)}")
+    kind = item.get("type")
+    if not isinstance(kind, str) or kind not in FIELDS:
+        got = "no 'type'" if "type" not in item else f"type {_what(kind)}"
+        raise SceneFileError(f"{where} must have 'type' one of {sorted(FIELDS)}, got {got}")
+    cls, required, optional = FIELDS[kind]
     given = set(item) - {"type"}
     missing = [f for f in required if f not in given]
     extra = given - set(required) - set(optional)
     if missing or extra:
         raise SceneFileError(
-            f"{where} ({item['type']}) needs fields {list(required)}"
+            f"{where} ({kind}) needs fields {list(required)}"
             + (f", may have {list(optional)}" if optional else "")
             + (f"; missing {missing}" if missing else "")
-            + (f"; unknown {sorted(extra)}" if extra else ""))
+            + (f"; unknown {_short(sorted(extra), 200)}" if extra else ""))
+    args = {}
+    for key in sorted(given):
+        value = item[key]
+        if key in VECTORS:
+            args[key] = vector(value, f"{where}.{key}")
+        elif key == "glass" and value is None:
+            args[key] = None
+        else:
+            args[key] = number(value, f"{where}.{key}")
     try:
-        return cls(**{k: item[k] for k in given})
+        with np.errstate(all="ignore"):
+            return cls(**args)
     except InputError as e:
         raise SceneFileError(f"{where}: {e}") from None
