@@ -183,9 +183,12 @@ def _scene_path(scene):
             exists = os.path.lexists(scene)
         except (OSError, ValueError):
             exists = True
-        shipped = files("lesson") / "examples" / f"{scene}.json"
-        if not exists and shipped.is_file():
-            return shipped
+        try:
+            shipped = files("lesson") / "examples" / f"{scene}.json"
+            if not exists and shipped.is_file():
+                return shipped
+        except (OSError, ValueError):  # a name too long for the file system
+            pass
     return scene
 
 

@@ -30,8 +30,9 @@ What is accepted, and what is refused:
   finite as a float64: 1e400 and an integer hundreds of digits long are "too
   large". Points and vectors are lists of exactly three numbers.
 - "max_bounces": an integer from 0 to `MAX_BOUNCES` (100000). A ray trapped
-  between two mirrors bounces until then: at the limit that is about 5 s and
-  100 MB of memory (measured, two parallel planes).
+  between two mirrors bounces until then: at the limit that is about 6 s and
+  140 MB of memory for `python -m lesson trace` (measured, two parallel
+  planes; Scene.trace keeps every event, about 1 kB each).
 """
 
 import json
@@ -192,8 +193,12 @@ class _TooLarge(str):
     """A JSON number that does not fit a float64 (kept as its text)."""
 
 
+class _NotFinite(str):
+    """A NaN / Infinity token: Python's json reads them, strict JSON has none."""
+
+
 def _constant(token):
-    raise _Refused(f"{token} is not a JSON number; every number must be finite")
+    return _NotFinite(token)
 
 
 def _int(text):
@@ -234,6 +239,8 @@ _KIND = {bool: "a boolean", str: "a string", list: "a list", dict: "an object",
 def _what(value):
     if isinstance(value, _TooLarge):
         return f"{value}, too large"
+    if isinstance(value, _NotFinite):
+        return f"{value} (not a JSON number: every number must be finite)"
     kind = _KIND.get(type(value))
     return f"{_short(value)}" + (f" ({kind})" if kind and value is not None else "")
 
@@ -242,6 +249,8 @@ def number(value, where):
     """A JSON number as a finite float: never a bool, a string or null."""
     if isinstance(value, _TooLarge):
         raise SceneFileError(f"{where} is too large: {value} (not finite as a float64)")
+    if isinstance(value, _NotFinite):
+        raise SceneFileError(f"{where} must be a finite number, got {_what(value)}")
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
                                                                      np.floating)):
         raise SceneFileError(f"{where} must be a number, got {_what(value)}")
@@ -276,7 +285,7 @@ def integer(value, where, low, high):
 
 
 def text(value, where, allowed=None):
-    if not isinstance(value, str):
+    if not isinstance(value, str) or isinstance(value, (_NotFinite, _TooLarge)):
         raise SceneFileError(f"{where} must be a string"
                              + (f", one of {list(allowed)}" if allowed else "")
                              + f", got {_what(value)}")
