@@ -9,7 +9,7 @@
 Bad input (a malformed scene file, a zero direction, an option out of range)
 is one line on stderr naming the file or the option, and exit status 2; see
 `lesson.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
-at most 100000). `--digits` is 0 to 17, `--max-bounces` 0 to 100000.
+at most 1000000). `--digits` is 0 to 17, `--max-bounces` 0 to 1000000.
 
 The report needs mpmath; without it, it says so in one line,
 `error: the report needs mpmath: pip install "lesson[report]"`, exit status 2.
@@ -23,6 +23,7 @@ is a bug in lesson; LESSON_DEBUG=1 shows the traceback), 130 interrupted
 """
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -88,9 +89,22 @@ def main(argv=None):
     Errors in the arguments raise SystemExit(2) after one line on stderr, as
     argparse does.
     """
-    args = None
+    state = {}
     try:
-        args = build_parser().parse_args(argv)
+        return _run(argv, state)
+    except Exception as e:  # a last resort: one line, but say that it is a bug
+        if os.environ.get("LESSON_DEBUG"):
+            raise
+        scene = getattr(state.get("args"), "scene", None)
+        where = f"{_display(scene)}: " if scene is not None else ""
+        _say(f"error: {where}internal error ({type(e).__name__}: {_one_line(e)}); this is a bug "
+             "in lesson, please report it (LESSON_DEBUG=1 shows the traceback)")
+        return 2
+
+
+def _run(argv, state):
+    try:
+        args = state["args"] = build_parser().parse_args(argv)
         if args.command == "trace":
             return _trace(args)
         from . import report
@@ -108,14 +122,21 @@ def main(argv=None):
     except MemoryError:
         _say("error: out of memory")
         return 2
-    except Exception as e:  # a last resort: one line, but say that it is a bug
-        if os.environ.get("LESSON_DEBUG"):
-            raise
-        scene = getattr(args, "scene", None)
-        where = f"{_display(scene)}: " if scene is not None else ""
-        _say(f"error: {where}internal error ({type(e).__name__}: {_one_line(e)}); this is a bug "
-             "in lesson, please report it (LESSON_DEBUG=1 shows the traceback)")
-        return 2
+
+
+@contextlib.contextmanager
+def output():
+    """Around writing to stdout: an OSError other than a broken pipe (a full
+    disk, a terminal gone) becomes InputError("cannot write the output ...")."""
+    try:
+        yield sys.stdout
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as e:
+        _quiet_stdout()
+        raise InputError(f"cannot write the output ({e.strerror or e})") from None
 
 
 def _trace(args):
@@ -145,15 +166,14 @@ def _trace(args):
         k = int(np.flatnonzero(~finite)[0])
         raise SceneFileError(f"{name}: the trace overflowed float64 at event {k + 1} (are the "
                              "coordinates too large?)")
-    out = sys.stdout
-    if out is None:
-        return 0
-    if args.json:
-        _write_json(out, result)
-    else:
-        out.write(f"{len(result)} bounce(s); object k is the k-th in the file\n")
-        out.write(result.table(args.digits) + "\n")
-    out.flush()
+    with output() as out:
+        if out is None:
+            return 0
+        if args.json:
+            _write_json(out, result)
+        else:
+            out.write(f"{len(result)} bounce(s); object k is the k-th in the file\n")
+            out.write(result.table(args.digits) + "\n")
     return 0
 
 

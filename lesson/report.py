@@ -340,8 +340,11 @@ def run(args):
             raise _validate.InputError(NEEDS_MPMATH) from None
         raise
     text = render(results)
-    print(text)
-    sys.stdout.flush()
+    from .cli import output
+
+    with output() as stdout:
+        if stdout is not None:
+            stdout.write(text + "\n")
     if out is not None:
         try:
             (out / "report.md").write_text(text + "\n", encoding="utf-8")

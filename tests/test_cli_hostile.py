@@ -208,7 +208,7 @@ HOSTILE = [
     # max_bounces: float, bool, string, huge, negative
     (("max_bounces",), "10.0", "max_bounces"), (("max_bounces",), "1e3", "max_bounces"),
     (("max_bounces",), "true", "max_bounces"), (("max_bounces",), '"10"', "max_bounces"),
-    (("max_bounces",), "-1", "max_bounces"), (("max_bounces",), str(MAX_BOUNCES + 1), "100000"),
+    (("max_bounces",), "-1", "max_bounces"), (("max_bounces",), str(MAX_BOUNCES + 1), str(MAX_BOUNCES)),
     (("max_bounces",), "1" * 30, "max_bounces"), (("max_bounces",), "9" * 5000, "max_bounces"),
     (("max_bounces",), "null", "max_bounces"), (("max_bounces",), "[]", "max_bounces"),
     (("max_bounces",), "NaN", "NaN"), (("max_bounces",), "1e400", "max_bounces"),
@@ -469,7 +469,7 @@ def test_ctrl_c_is_one_line_and_status_130(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     assert proc.stderr.readline() == b"ready\n"
-    time.sleep(0.7)  # well inside the trace (about 6 s at the limit)
+    time.sleep(0.7)  # well inside the trace (over a minute at the limit)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
@@ -656,3 +656,13 @@ def test_readme_and_docstring_say_the_same_about_mpmath():
     assert line in cli.__doc__
     assert line in (ROOT / "README.md").read_text()
     assert 'report = ["mpmath' in (ROOT / "pyproject.toml").read_text()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+@pytest.mark.parametrize("extra", [[], ["--json"]])
+def test_full_disk_is_one_line(extra):
+    with open("/dev/full", "wb") as full:
+        proc = subprocess.run([sys.executable, "-m", "lesson", "trace", "exercise4", *extra],
+                              env=ENV, stdout=full, stderr=subprocess.PIPE, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr == b"error: cannot write the output (No space left on device)\n"
