@@ -349,7 +349,8 @@ def run(args):
         try:
             (out / "report.md").write_text(text + "\n", encoding="utf-8")
             (out / "results.json").write_text(
-                json.dumps(results, indent=1, default=_json) + "\n", encoding="utf-8")
+                json.dumps(_strict(results), indent=1, default=_json, allow_nan=False) + "\n",
+                encoding="utf-8")
             written = [out / "report.md", out / "results.json"]
             if plot_it:
                 plot(results, out / "error_vs_time.png")
@@ -362,6 +363,18 @@ def run(args):
             print('note: error_vs_time.png skipped, it needs matplotlib: '
                   'pip install "lesson[plot]"', file=sys.stderr)
     return 0
+
+
+def _strict(x):
+    """`x` for strict JSON: a NaN or an infinity becomes the string "nan", "inf" or
+    "-inf" (float() reads them back), never the NaN / Infinity tokens."""
+    if isinstance(x, dict):
+        return {k: _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+        return str(float(x))
+    return x
 
 
 def _json(x):

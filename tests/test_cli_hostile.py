@@ -637,7 +637,8 @@ def test_report_without_mpmath_in_a_fresh_process():
 
 
 def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "build", lambda **kw: {"fake": True})
+    monkeypatch.setattr(report, "build", lambda **kw: {"fake": True, "err": float("nan"),
+                                                        "cond": [float("inf"), -float("inf")]})
     monkeypatch.setattr(report, "render", lambda results: "# the report")
     monkeypatch.setattr(report, "plot", lambda *a: pytest.fail("plotted without matplotlib"))
     real = report._have
@@ -645,7 +646,9 @@ def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
     status, err = report_main("--out", tmp_path / "out")
     assert status == 0
     assert (tmp_path / "out" / "report.md").read_text() == "# the report\n"
-    assert json.loads((tmp_path / "out" / "results.json").read_text()) == {"fake": True}
+    # strict JSON: no NaN / Infinity tokens
+    assert _strict((tmp_path / "out" / "results.json").read_text()) == {
+        "fake": True, "err": "nan", "cond": ["inf", "-inf"]}
     assert not (tmp_path / "out" / "error_vs_time.png").exists()
     assert 'pip install "lesson[plot]"' in err and "Traceback" not in err
 
