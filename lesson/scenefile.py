@@ -127,13 +127,14 @@ def _read_file(path, name):
         mode = os.fstat(fd).st_mode
         if stat.S_ISDIR(mode):
             raise SceneFileError(f"{name}: cannot read the scene file (it is a directory)")
-        if stat.S_ISFIFO(mode):
+        if stat.S_ISFIFO(mode) and hasattr(select, "poll"):
             poll = select.poll()
             poll.register(fd, select.POLLIN)
             if not poll.poll(int(FIFO_WAIT * 1000)):
                 raise SceneFileError(f"{name}: cannot read the scene file (a FIFO that nothing "
                                      f"was written to in {FIFO_WAIT:g} s)")
-        os.set_blocking(fd, True)
+        if getattr(os, "O_NONBLOCK", 0):
+            os.set_blocking(fd, True)
         with os.fdopen(fd, "rb", closefd=False) as f:
             return _limited(f.read, name)
     finally:

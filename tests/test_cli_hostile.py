@@ -481,7 +481,7 @@ def test_ctrl_c_is_one_line_and_status_130(tmp_path):
 @pytest.mark.parametrize("extra", [[], ["--json"]])
 def test_broken_pipe_is_a_quiet_exit(tmp_path, extra):
     path = tmp_path / "trapped.json"
-    path.write_text(json.dumps({**TRAPPED, "max_bounces": 20_000}))
+    path.write_text(json.dumps({**TRAPPED, "max_bounces": 3000}))  # 200 kB > a pipe
     proc = subprocess.Popen([sys.executable, "-m", "lesson", "trace", str(path), *extra],
                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     first = proc.stdout.readline()
@@ -669,3 +669,17 @@ def test_full_disk_is_one_line(extra):
                               env=ENV, stdout=full, stderr=subprocess.PIPE, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr == b"error: cannot write the output (No space left on device)\n"
+
+
+def test_head_dash_1_in_a_shell(tmp_path):
+    path = tmp_path / "trapped.json"
+    path.write_text(json.dumps({**TRAPPED, "max_bounces": 3000}))
+    command = f"{sys.executable} -m lesson trace '{path}' | head -1"
+    proc = subprocess.run(["sh", "-c", command], env=ENV, capture_output=True, timeout=60)
+    assert proc.stdout == b"3000 bounce(s); object k is the k-th in the file\n"
+    assert proc.stderr == b""
+
+
+def test_zero_bounces_json_is_valid():
+    status, out, _ = cli_run("exercise4", "--json", "--max-bounces", "0")
+    assert status == 0 and _strict(out)["events"] == [] and _strict(out)["bounces"] == 0
