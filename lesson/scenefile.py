@@ -243,8 +243,12 @@ def _what(value):
         return f"{value}, too large"
     if isinstance(value, _NotFinite):
         return f"{value} (not a JSON number: every number must be finite)"
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
     kind = _KIND.get(type(value))
-    return f"{_short(value)}" + (f" ({kind})" if kind and value is not None else "")
+    return _short(value) + (f" ({kind})" if kind else "")
 
 
 def number(value, where):
@@ -286,7 +290,7 @@ def integer(value, where, low, high):
     return int(value)
 
 
-def text(value, where, allowed=None):
+def string(value, where, allowed=None):
     if not isinstance(value, str) or isinstance(value, (_NotFinite, _TooLarge)):
         raise SceneFileError(f"{where} must be a string"
                              + (f", one of {list(allowed)}" if allowed else "")
@@ -307,7 +311,7 @@ def parse_scene(data, name="scene"):
         if key not in data:
             raise SceneFileError(f"{name}: missing field '{key}'")
     if "description" in data:
-        text(data["description"], f"{name}: 'description'")
+        string(data["description"], f"{name}: 'description'")
     if not isinstance(data["objects"], list) or not data["objects"]:
         raise SceneFileError(f"{name}: 'objects' must be a non-empty list, "
                              f"got {_what(data['objects'])}")
@@ -329,8 +333,8 @@ def parse_scene(data, name="scene"):
             if kind not in FIELDS:
                 raise SceneFileError(f"{name}: methods: unknown kind {_short(kind)}; "
                                      f"the kinds are {sorted(FIELDS)}")
-            text(method, f"{name}: methods[{kind!r}]")
-    spawn = text(data.get("spawn", "exclude"), f"{name}: 'spawn'")
+            string(method, f"{name}: methods[{kind!r}]")
+    spawn = string(data.get("spawn", "exclude"), f"{name}: 'spawn'")
     max_bounces = integer(data.get("max_bounces", 100), f"{name}: 'max_bounces'", 0, MAX_BOUNCES)
     try:
         scene = Scene(objects, methods=methods, spawn=spawn)
