@@ -9,7 +9,7 @@
 Bad input (a malformed scene file, a zero direction, an option out of range)
 is one line on stderr naming the file or the option, and exit status 2; see
 `lesson.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
-at most 1000000). `--digits` is 0 to 17, `--max-bounces` 0 to 1000000.
+at most 100000). `--digits` is 0 to 17, `--max-bounces` 0 to 100000.
 
 The report needs mpmath; without it, it says so in one line,
 `error: the report needs mpmath: pip install "lesson[report]"`, exit status 2.

@@ -29,11 +29,10 @@ What is accepted, and what is refused:
 - Numbers: a JSON number (never a string such as "1", never true / false),
   finite as a float64: 1e400 and an integer hundreds of digits long are "too
   large". Points and vectors are lists of exactly three numbers.
-- "max_bounces": an integer from 0 to `MAX_BOUNCES` (1000000). A ray trapped
-  between two mirrors bounces until then: at the limit that is about 75 s and
-  1 GB of memory for `python -m lesson trace` (90 s with --json; measured, two
-  parallel planes and a ray at right angles; Scene.trace keeps every event,
-  about 1 kB each), 1/10 of that at max_bounces 100000.
+- "max_bounces": an integer from 0 to `MAX_BOUNCES` (100000). A ray trapped
+  between two mirrors bounces until then: at the limit that is about 6.5 s and
+  140 MB of memory for `python -m lesson trace` (measured, two parallel planes
+  and a ray at right angles; Scene.trace keeps every event, about 1 kB each).
 """
 
 import json
@@ -52,7 +51,7 @@ from .scene import Scene
 from .surfaces import Plane, Sphere, Triangle
 
 MAX_BYTES = 10 * 2**20   # the largest scene file read, in bytes (10 MiB)
-MAX_BOUNCES = 1_000_000    # the largest max_bounces, in the file or on the command line
+MAX_BOUNCES = 100_000      # the largest max_bounces, in the file or on the command line
 MAX_DIGITS = 400         # an integer longer than this is "too large" (float64 ends at 309)
 FIFO_WAIT = 3.0          # seconds to wait for the first byte from a FIFO
 
