@@ -13,18 +13,47 @@ class InputError(ValueError):
     """A bad argument: the message names it and says what is wrong."""
 
 
+class RangeError(InputError):
+    """The answer exists but lies beyond the float range (a hit at t > 1.8e308)."""
+
+
 def float_dtype(*values):
     """The floating dtype that the inputs call for: float32 only if all are float32."""
-    kinds = {np.asarray(v).dtype for v in values}
+    kinds = {getattr(v, "dtype", None) for v in values}
     return np.float32 if kinds == {np.dtype(np.float32)} else np.float64
 
 
-def vectors(value, name, dtype=None):
-    """`value` as a finite float array of shape (..., 3)."""
+def real_array(value, name, dtype, what):
+    """`value` as a new array of `dtype`, or an InputError saying it must be `what`.
+
+    Complex numbers, booleans and strings are refused rather than converted
+    (numpy would drop the imaginary part with only a warning, and read "1.5"
+    or True as numbers); an int too large for a float is refused too.
+    """
     try:
-        a = np.asarray(value, dtype=dtype if dtype is not None else float_dtype(value))
+        raw = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name} must be {what}, got {value!r}") from None
+    if np.iscomplexobj(raw) or (raw.dtype == object and any(
+            isinstance(x, (complex, np.complexfloating)) for x in raw.flat)):
+        raise InputError(f"{name} must be real numbers, got complex {value!r}")
+    if raw.dtype.kind in "bUS" or (raw.dtype == object and any(
+            isinstance(x, (bool, np.bool_, str, bytes)) for x in raw.flat)):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    if dtype is None:
+        dtype = np.float32 if raw.dtype == np.float32 else np.float64
+    try:
+        # astype copies: nothing returned shares memory with the caller's array.
+        return raw.astype(dtype)
+    except OverflowError:
+        raise InputError(f"{name} must be {what} within the float range, got {value!r}") from None
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be numbers of shape (3,) or (N, 3), got {value!r}") from None
+        raise InputError(f"{name} must be {what}, got {value!r}") from None
+
+
+def vectors(value, name, dtype=None):
+    """`value` as a new finite float array of shape (..., 3)."""
+    a = real_array(value, name, dtype, "numbers of shape (3,) or (N, 3)")
     if a.ndim == 0 or a.shape[-1] != 3:
         raise InputError(f"{name} must have shape (3,) or (N, 3), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -65,13 +94,42 @@ def one_ray(p0, v0):
 
 def positive(value, name, dtype=np.float64):
     """`value` as a finite number (or array of them) greater than zero."""
-    try:
-        a = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a positive number, got {value!r}") from None
+    a = real_array(value, name, dtype, "a positive number")
     if not np.all(np.isfinite(a)) or np.any(a <= 0):
         raise InputError(f"{name} must be a finite number > 0, got {value!r}")
     return a
+
+
+def one_positive(value, name, dtype=np.float64):
+    """`positive`, for exactly one number."""
+    a = positive(value, name, dtype)
+    if a.ndim:
+        raise InputError(f"{name} must be one number, got shape {a.shape}")
+    return a
+
+
+def non_negative(value, name):
+    """`value` as one finite float >= 0."""
+    a = real_array(value, name, np.float64, "a number >= 0")
+    if a.ndim:
+        raise InputError(f"{name} must be one number, got shape {a.shape}")
+    if not (np.isfinite(a) and a >= 0):
+        raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+    return float(a)
+
+
+def broadcast(vectors=(), scalars=()):
+    """Check that (name, array) pairs broadcast: vectors over their leading axes.
+
+    Returns the broadcast leading shape, or raises an InputError naming every
+    argument and its shape.
+    """
+    shapes = [np.shape(a)[:-1] for _, a in vectors] + [np.shape(a) for _, a in scalars]
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError:
+        named = ", ".join(f"{name} {np.shape(a)}" for name, a in (*vectors, *scalars))
+        raise InputError(f"the shapes of {named} do not broadcast together") from None
 
 
 def same_rays(p0, v0):
@@ -86,3 +144,13 @@ def _first_bad(a):
     flat = a.reshape(-1, 3)
     row = int(np.flatnonzero(~np.all(np.isfinite(flat), axis=1))[0])
     return flat[row].tolist() if flat.shape[0] == 1 else f"row {row}: {flat[row].tolist()}"
+
+
+def representable(t, e):
+    """t 2**e, the distance to a hit found in a scaled frame, or RangeError if it overflows."""
+    from ._vec import unscale
+
+    out = unscale(t, e)
+    if not np.all(np.isfinite(out)):
+        raise RangeError(f"the hit lies beyond the float range: t = {float(t)!r} * 2**{int(e)}")
+    return out

@@ -42,12 +42,19 @@ class Hit:
 
 
 def make_hit(p0, v0, t, n, barycentric=None, point=None):
-    """Build the Hit of one ray from its t and a unit normal of either orientation."""
+    """Build the Hit of one ray from its t and a unit normal of either orientation.
+
+    The Hit's arrays are its own (a surface's normal is copied), and a hit
+    point beyond the float range (t finite, p0 + t v0 not) raises `RangeError`.
+    """
+    from ._validate import RangeError
     from .reflection import reflect_unit
 
     if point is None:
-        point = p0 + t * v0
+        with np.errstate(over="ignore", invalid="ignore"):
+            point = p0 + t * v0
+    if not np.all(np.isfinite(point)):
+        raise RangeError(f"the hit point lies beyond the float range: t = {float(t)!r}")
     # Face the normal towards the incoming ray, as the exercise's inside case asks.
-    if n @ v0 > 0:
-        n = -n
-    return Hit(float(t), point, n, reflect_unit(v0, n), barycentric)
+    n = -n if n @ v0 > 0 else np.array(n)
+    return Hit(float(t), np.array(point), n, reflect_unit(v0, n), barycentric)

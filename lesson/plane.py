@@ -22,7 +22,7 @@ textbook    a . n - p0 . n, the plane written as q . n = d with d = a . n.
 import numpy as np
 
 from . import _validate
-from ._vec import dot
+from ._vec import differences, dot, exponent, largest, max_abs, scale, unscale
 from .hit import make_hit
 
 METHODS = ("textbook", "difference")
@@ -34,23 +34,41 @@ def plane_t(p0, v0, a, n, method="difference"):
     All arguments are arrays of shape (..., 3) that broadcast together. Returns
     t > 0 where the ray meets the plane and +inf where it does not (behind the
     origin, or parallel). v0 need not have unit length (t is then measured in
-    units of v0).
+    units of v0), nor n. Worked out in a frame scaled by powers of two, so
+    points and normals anywhere in the float range work; a t beyond the float
+    range (a ray all but parallel) comes out as +inf (`intersect_plane` and
+    `Plane.intersect` raise `RangeError` there).
 
     >>> float(plane_t(np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]),
     ...               np.zeros(3), np.array([0.0, 0.0, 1.0])))
     2.0
     """
-    if method == "difference":
-        num = dot(a - p0, n)
-    elif method == "textbook":
-        num = dot(a, n) - dot(p0, n)
-    else:
+    t, e = scaled_t(p0, v0, a, n, method)
+    return unscale(t, e)
+
+
+def scaled_t(p0, v0, a, n, method="difference"):
+    """`plane_t` in a scaled frame: (t, e), the distance being t 2**e."""
+    if method not in METHODS:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
+    _validate.broadcast((("p0", p0), ("v0", v0), ("a", a), ("n", n)))
+    # t does not change with the length of n, and a power of two changes no
+    # digit of it: n of length 1e200 would overflow the products.
+    n = scale(n, exponent(max_abs(n))[..., None])
+    if method == "difference":
+        (d,), _, e = differences([(a, p0)])
+        num = dot(d, n)
+    else:
+        e = exponent(largest(max_abs(a), max_abs(p0)))
+        num = dot(scale(a, e[..., None]), n) - dot(scale(p0, e[..., None]), n)
     den = dot(v0, n)
+    # A ray all but parallel has a tiny den: scale it too, so that t itself
+    # overflows only if 2**e times it is beyond the float range.
+    k = exponent(np.abs(den))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t = num / den
+        t = num / scale(den, k)
     # den == 0 (parallel) gives +-inf or nan; both are misses.
-    return np.where(t > 0, t, np.inf)
+    return np.where(t > 0, t, np.inf), e - k
 
 
 def intersect_plane(p0, v0, n):
@@ -64,10 +82,15 @@ def intersect_plane(p0, v0, n):
     """
     p0, v0 = _validate.one_ray(p0, v0)
     n = _validate.one_direction(n, "n", dtype=p0.dtype)
-    t = plane_t(p0, v0, np.zeros_like(p0), n)
+    return plane_hit(p0, v0, np.zeros_like(p0), n)
+
+
+def plane_hit(p0, v0, a, n, method="difference"):
+    """The `Hit` of one ray with one plane, or None; `RangeError` if it is beyond the float range."""
+    t, e = scaled_t(p0, v0, a, n, method)
     if not np.isfinite(t):
         return None
-    return make_hit(p0, v0, t, n)
+    return make_hit(p0, v0, _validate.representable(t, e), n)
 
 
 def derive_t():

@@ -20,18 +20,20 @@ is often done, puts the steep rise at the wrong angle).
 import numpy as np
 
 from . import _validate
+from ._vec import exponent, largest, scale
 
 
 def _cosines(cos_i, n1, n2):
-    try:
-        cos_i = np.asarray(cos_i, dtype=_validate.float_dtype(cos_i))
-    except (TypeError, ValueError):
-        raise _validate.InputError(f"cos_i must be a number in [0, 1], got {cos_i!r}") from None
+    cos_i = _validate.real_array(cos_i, "cos_i", None, "a number in [0, 1]")
     bad = ~((cos_i >= 0) & (cos_i <= 1))  # NaN is bad too
     if np.any(bad):
         raise _validate.InputError(f"cos_i must lie in [0, 1], got {float(cos_i[bad].flat[0])}")
     n1 = _validate.positive(n1, "n1", cos_i.dtype)
     n2 = _validate.positive(n2, "n2", cos_i.dtype)
+    # Only the ratio matters: scale both indices by one power of two (exactly),
+    # so that n1 cos_i and (n1 / n2)^2 stay in range for indices of 1e200.
+    e = exponent(largest(n1, n2))
+    n1, n2 = scale(n1, e), scale(n2, e)
     sin2_t = (n1 / n2) ** 2 * (1 - cos_i) * (1 + cos_i)
     tir = sin2_t >= 1
     return cos_i, np.sqrt(np.maximum(1 - sin2_t, 0)), n1, n2, tir

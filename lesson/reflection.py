@@ -9,24 +9,30 @@ same v1: the formula does not care which side of the mirror the ray is on.
 import numpy as np
 
 from . import _validate
-from ._vec import dot
+from ._vec import dot, exponent, max_abs, scale, unscale
 
 
 def reflect(v, n):
     """Reflect direction(s) `v` in a mirror with normal(s) `n` of any length.
 
     v1 = v - 2 (v . n) n / (n . n); arrays of shape (3,) or (N, 3) broadcast.
-    The length of v is kept, so a unit v gives a unit v1.
+    The length of v is kept, so a unit v gives a unit v1. v and n are each
+    scaled by a power of two first (exactly), so that n of length 1e200
+    (whose n . n would overflow) or 1e-200 (underflow) reflects as a unit n does.
 
     >>> reflect([1.0, -1.0, 0.0], [0.0, 2.0, 0.0])
     array([1., 1., 0.])
     """
     v = _validate.vectors(v, "v")
     n = _validate.vectors(n, "n", dtype=v.dtype)
-    nn = dot(n, n)
-    if np.any(nn == 0):
+    _validate.broadcast((("v", v), ("n", n)))
+    big = max_abs(n)
+    if np.any(big == 0):
         raise _validate.InputError("n must not be the zero vector")
-    return v - (2 * dot(v, n) / nn)[..., None] * n
+    n = scale(n, exponent(big)[..., None])
+    e = exponent(max_abs(v))[..., None]
+    v = scale(v, e)
+    return unscale(v - (2 * dot(v, n) / dot(n, n))[..., None] * n, e)
 
 
 def reflect_unit(v0, n):

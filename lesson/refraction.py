@@ -45,7 +45,8 @@ def snell(v0, n, eta, method="vector"):
     (array([ 0.4   , -0.9165,  0.    ]), False)
     """
     # eta is one number or one per ray, in the rays' dtype (float32 stays float32).
-    eta = np.asarray(eta, dtype=v0.dtype)
+    eta = _validate.positive(eta, "eta", dtype=v0.dtype)
+    _validate.broadcast((("v0", v0), ("n", n)), (("eta", eta),))
     if method == "angles":
         return _snell_angles(v0, n, eta)
     if method != "vector":
@@ -101,11 +102,16 @@ def refract(v, n, n1, n2, method="vector"):
         raise _validate.InputError(
             "v and n must be single vectors of shape (3,); "
             "for many rays use lesson.refraction.snell")
-    n1 = _validate.positive(n1, "n1", v.dtype)
-    n2 = _validate.positive(n2, "n2", v.dtype)
+    n1 = _validate.one_positive(n1, "n1", v.dtype)
+    n2 = _validate.one_positive(n2, "n2", v.dtype)
+    with np.errstate(over="ignore", under="ignore"):
+        eta = n1 / n2
+    if not (np.isfinite(eta) and eta > 0):
+        raise _validate.RangeError(
+            f"n1 / n2 must lie within the float range, got n1 = {float(n1)!r}, n2 = {float(n2)!r}")
     if v @ n > 0:  # face the normal towards the incoming ray
         n = -n
-    v1, tir = snell(v, n, n1 / n2, method)
+    v1, tir = snell(v, n, eta, method)
     return None if tir else v1
 
 

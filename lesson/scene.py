@@ -143,7 +143,7 @@ class Scene:
                     f"methods[{kind!r}] must be one of {allowed}, got {method!r}")
         if spawn not in SPAWN:
             raise _validate.InputError(f"spawn must be one of {SPAWN}, got {spawn!r}")
-        self.spawn, self.t_min = spawn, float(t_min)
+        self.spawn, self.t_min = spawn, _validate.non_negative(t_min, "t_min")
         keys = {}
         for k, obj in enumerate(self.objects):
             key = (obj.kind, methods.get(obj.kind, obj.method))

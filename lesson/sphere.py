@@ -31,7 +31,7 @@ starts inside and hits the inner wall at t2 with the inward normal.
 import numpy as np
 
 from . import _validate
-from ._vec import dot
+from ._vec import dot, exponent, largest, max_abs, differences, scale, unit, unscale
 from .hit import make_hit
 
 METHODS = ("textbook", "stable", "robust")
@@ -42,28 +42,56 @@ def sphere_roots(p0, v0, center, r, method="robust"):
 
     p0, v0 (v0 unit) and center are arrays of shape (..., 3) that broadcast, r
     broadcasts against their leading shape. The discriminant must be > 0 for
-    a hit: a tangent ray is a miss.
+    a hit: a tangent ray is a miss. The roots are found in a frame scaled by a
+    power of two (see `lesson._vec`), so radii and distances anywhere in the
+    float range work; a root beyond the float range (|t| > 1.8e308) comes out
+    as +-inf, so a hit that far is reported as a miss here (the functions
+    `intersect_sphere` and `Sphere.intersect` raise `RangeError` instead).
 
     >>> t1, t2 = sphere_roots(np.array([0.0, 0.0, -5.0]), np.array([0.0, 0.0, 1.0]),
     ...                       np.zeros(3), 1.0)
     >>> float(t1), float(t2)
     (4.0, 6.0)
     """
-    f = p0 - center
+    t1, t2, e = scaled_roots(p0, v0, center, r, method)
+    return unscale(t1, e), unscale(t2, e)
+
+
+def _frame(p0, center, r):
+    # f = p0 - center and r times 2**-e, max(|f|, r) in [0.5, 1): |f|^2 and r^2
+    # of a sphere of radius 1e160 (or 1e-200) would overflow (underflow).
+    (f,), (r,), e = differences([(p0, center)], [r])
+    return f, r, e
+
+
+def _chord2(l, r):
+    # r^2 - |l|^2 times 2**-2k, k the scale of max(|l|, r): a second scaling,
+    # for a small sphere far away (r 1e-200 times |f|), whose r^2 would underflow.
+    k = exponent(largest(max_abs(l), r))
+    l, r = scale(l, k[..., None]), scale(r, k)
+    return r * r - dot(l, l), k
+
+
+def scaled_roots(p0, v0, center, r, method="robust"):
+    """`sphere_roots` in the scaled frame: (t1, t2, e), the roots being t1 2**e, t2 2**e."""
+    if method not in METHODS:
+        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
+    _validate.broadcast((("p0", p0), ("v0", v0), ("center", center)), (("r", r),))
+    f, r, e = _frame(p0, center, r)
     a = dot(v0, v0)
     b = 2 * dot(v0, f)
     c0 = dot(f, f) - r * r
+    k = 0
     if method == "robust":
         # disc = 4 a (r^2 - |l|^2), l the perpendicular from the centre to the ray.
         l = f - (dot(f, v0) / a)[..., None] * v0
-        disc = 4 * a * (r * r - dot(l, l))
-    elif method in ("textbook", "stable"):
-        disc = b * b - 4 * a * c0
+        chord2, k = _chord2(l, r)
+        disc = 4 * a * chord2
     else:
-        raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
+        disc = b * b - 4 * a * c0
     hit = disc > 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        root = np.sqrt(np.where(hit, disc, 0))
+        root = unscale(np.sqrt(np.where(hit, disc, 0)), k)
         if method == "textbook":
             t1 = (-b - root) / (2 * a)
             t2 = (-b + root) / (2 * a)
@@ -72,7 +100,7 @@ def sphere_roots(p0, v0, center, r, method="robust"):
             q = -0.5 * (b + np.copysign(root, b))
             r1, r2 = q / a, c0 / q
             t1, t2 = np.minimum(r1, r2), np.maximum(r1, r2)
-    return np.where(hit, t1, np.inf), np.where(hit, t2, np.inf)
+    return np.where(hit, t1, np.inf), np.where(hit, t2, np.inf), e
 
 
 def first_root(t1, t2, t_min=0):
@@ -100,22 +128,25 @@ def sphere_offset(p0, v0, t, center, r):
     perpendicular to the ray), the roots are t = -m -+ h, h = sqrt((r^2 - l.l) / a),
     so p1 - center = l -+ h v0: the near root takes -, the far root +. Nothing
     of the size of |f| is subtracted, so a sphere of radius 1 at 1e8 gets its
-    normal to full precision (p0 + t v0 - center would lose 8 digits).
+    normal to full precision (p0 + t v0 - center would lose 8 digits). Worked
+    out in `sphere_roots`' scaled frame.
 
     >>> sphere_offset(np.array([0.6, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1e8 - 0.8,
     ...               np.array([0.0, 0.0, 1e8]), 1.0).round(12).tolist()
     [0.6, 0.0, -0.8]
     """
-    f = p0 - center
+    f, r, e = _frame(p0, center, r)
+    t = scale(t, e)
     a = dot(v0, v0)
     m = dot(f, v0) / a
     l = f - m[..., None] * v0
-    h = np.sqrt(np.maximum(r * r - dot(l, l), 0) / a)
+    chord2, k = _chord2(l, r)
+    h = unscale(np.sqrt(np.maximum(chord2, 0) / a), k)
     # Which root is t? The one it is closer to; when the two round to the same
     # float (h below the resolution of t), the near one if p0 is outside.
     d_near, d_far = np.abs(t - (-m - h)), np.abs(t - (-m + h))
     near = (d_near < d_far) | ((d_near == d_far) & (dot(f, f) > r * r))
-    return l + np.where(near, -h, h)[..., None] * v0
+    return unscale(l + np.where(near, -h, h)[..., None] * v0, e[..., None])
 
 
 def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
@@ -123,20 +154,22 @@ def intersect_sphere(p0, v0, r, center=(0, 0, 0), method="robust"):
 
     Returns None for a miss (tangent rays included), else a `Hit` whose normal
     faces the ray: outward for a ray from outside, inward for one from inside.
+    Any radius and distance in the float range works; a hit whose t or point
+    lies beyond it (a ray from 1e308 to a sphere at -1e308) raises `RangeError`.
 
     >>> intersect_sphere([0, 0, -5], [0, 0, 1], 1)
     Hit(t=4.0000, point=(0.0000, 0.0000, -1.0000), normal=(0.0000, 0.0000, -1.0000), direction=(0.0000, 0.0000, -1.0000))
     """
     p0, v0 = _validate.one_ray(p0, v0)
     center = _validate.one_vector(center, "center", dtype=p0.dtype)
-    r = _validate.positive(r, "r", dtype=p0.dtype)
-    if r.ndim:
-        raise _validate.InputError(f"r must be one number, got shape {r.shape}")
-    t = first_root(*sphere_roots(p0, v0, center, r, method))
+    r = _validate.one_positive(r, "r", dtype=p0.dtype)
+    t1, t2, e = scaled_roots(p0, v0, center, r, method)
+    t = first_root(t1, t2)
     if not np.isfinite(t):
         return None
+    t = _validate.representable(t, e)
     point, rel = sphere_surface(p0, v0, t, center, r, method)
-    return make_hit(p0, v0, t, rel / np.sqrt(rel @ rel), point=point)
+    return make_hit(p0, v0, t, unit(rel), point=point)
 
 
 def derive_quadratic():

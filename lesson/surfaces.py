@@ -10,7 +10,6 @@ default; a sphere made with `glass=1.5` refracts instead (index 1.5 inside,
 import numpy as np
 
 from . import _validate, plane, sphere, triangle
-from .hit import make_hit
 
 
 class Plane:
@@ -32,8 +31,7 @@ class Plane:
 
     def intersect(self, p0, v0):
         p0, v0 = _validate.one_ray(p0, v0)
-        t = plane.plane_t(p0, v0, self.point, self.normal, self.method)
-        return make_hit(p0, v0, t, self.normal) if np.isfinite(t) else None
+        return plane.plane_hit(p0, v0, self.point, self.normal, self.method)
 
     def extent(self):
         return float(np.max(np.abs(self.point)))
@@ -57,11 +55,8 @@ class Sphere:
 
     def __init__(self, center, r, glass=None, method="robust"):
         self.center = _validate.one_vector(center, "center", dtype=np.float64)
-        r = _validate.positive(r, "r")
-        glass = None if glass is None else _validate.positive(glass, "glass")
-        for name, a in (("r", r), ("glass", glass)):
-            if a is not None and a.ndim:
-                raise _validate.InputError(f"{name} must be one number, got shape {a.shape}")
+        r = _validate.one_positive(r, "r")
+        glass = None if glass is None else _validate.one_positive(glass, "glass")
         self.r = float(r)
         self.glass = None if glass is None else float(glass)
         if method not in sphere.METHODS:

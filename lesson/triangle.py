@@ -28,7 +28,7 @@ and has nothing to reflect from: it is a miss.
 import numpy as np
 
 from . import _validate
-from ._vec import cross, dot
+from ._vec import cross, differences, dot, exponent, max_abs, scale, unit, unscale
 from .hit import make_hit
 
 METHODS = ("solve", "moller-trumbore", "watertight")
@@ -53,29 +53,47 @@ def triangle_hits(p0, v0, q1, q2, q3, method="watertight"):
     >>> [round(float(x), 12) for x in (t1, t2, t3)]
     [1.0, 0.2, 0.3]
     """
+    t1, t2, t3, e = scaled_hits(p0, v0, q1, q2, q3, method)
+    return unscale(t1, e), t2, t3
+
+
+def scaled_hits(p0, v0, q1, q2, q3, method="watertight"):
+    """`triangle_hits` in a frame scaled by 2**-e: (t1, t2, t3, e), the distance being t1 2**e.
+
+    The vertices (relative to p0, or to q1) are scaled by one power of two so
+    that the largest lies in [0.5, 1): the determinants are products of three
+    coordinates, which overflow for sides of 1e103 (1e13 in float32) and
+    underflow for tiny triangles. t1 beyond the float range comes out of
+    `triangle_hits` as +inf; `intersect_triangle` raises `RangeError` there.
+    """
+    _validate.broadcast((("p0", p0), ("v0", v0), ("q1", q1), ("q2", q2), ("q3", q3)))
     if method == "watertight":
-        t1, t2, t3, hit = _watertight(p0, v0, q1, q2, q3)
+        (a, b, c), _, e = differences([(q1, p0), (q2, p0), (q3, p0)])
+        t1, t2, t3, hit = _watertight(v0, a, b, c)
     elif method == "moller-trumbore":
-        t1, t2, t3, hit = _moller_trumbore(p0, v0, q1, q2 - q1, q3 - q1)
+        (s, e1, e2), _, e = differences([(p0, q1), (q2, q1), (q3, q1)])
+        t1, t2, t3, hit = _moller_trumbore(v0, s, e1, e2, e)
     elif method == "solve":
-        t1, t2, t3, hit = _solve(p0, v0, q1, q2 - q1, q3 - q1)
+        (s, e1, e2), _, e = differences([(q1, p0), (q2, q1), (q3, q1)])
+        t1, t2, t3, hit = _solve(v0, s, e1, e2)
     else:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     hit &= t1 > 0
-    return np.where(hit, t1, np.inf), np.where(hit, t2, 0), np.where(hit, t3, 0)
+    return np.where(hit, t1, np.inf), np.where(hit, t2, 0), np.where(hit, t3, 0), e
 
 
 def _inside(t2, t3):
     return (t2 >= 0) & (t3 >= 0) & (t2 + t3 <= 1)
 
 
-def _moller_trumbore(p0, v0, q1, e1, e2):
+def _moller_trumbore(v0, s, e1, e2, e):
+    # s = p0 - q1, e1, e2 in the frame scaled by 2**-e: the paper's absolute
+    # epsilon is applied to the unscaled det = det 2**(2e), as in the paper.
     pvec = cross(v0, e2)
     det = dot(e1, pvec)
-    hit = np.abs(det) >= MT_EPSILON
+    hit = np.abs(unscale(det, 2 * e)) >= MT_EPSILON
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_det = 1 / np.where(hit, det, 1)
-        s = p0 - q1
         t2 = dot(s, pvec) * inv_det
         qvec = cross(s, e1)
         t3 = dot(v0, qvec) * inv_det
@@ -83,8 +101,9 @@ def _moller_trumbore(p0, v0, q1, e1, e2):
     return t1, t2, t3, hit & _inside(t2, t3)
 
 
-def _solve(p0, v0, q1, e1, e2):
-    v0, e1, e2, s = np.broadcast_arrays(v0, e1, e2, q1 - p0)
+def _solve(v0, s, e1, e2):
+    # s = q1 - p0, e1, e2 in the scaled frame.
+    v0, e1, e2, s = np.broadcast_arrays(v0, e1, e2, s)
     m = np.stack([v0, -e1, -e2], axis=-1)
     # LAPACK raises on one singular matrix in the batch: swap those for the
     # identity, solve, and mark them as misses.
@@ -95,11 +114,13 @@ def _solve(p0, v0, q1, e1, e2):
     return t1, t2, t3, ~singular & _inside(t2, t3)
 
 
-def _watertight(p0, v0, q1, q2, q3):
-    # Translate the vertices so that the ray starts at the origin. Each vertex
-    # is translated on its own, so a vertex shared by two triangles gives the
-    # same numbers in both: that is what makes the method watertight.
-    a, b, c = q1 - p0, q2 - p0, q3 - p0
+def _watertight(v0, a, b, c):
+    # a, b, c = q1 - p0, q2 - p0, q3 - p0: the vertices translated so that the
+    # ray starts at the origin (and scaled). Each vertex is translated on its
+    # own, so a vertex shared by two triangles gives the same numbers in both:
+    # that is what makes the method watertight. (The scaling may differ
+    # between the two triangles, but a power of two scales every edge
+    # function exactly, keeping its sign.)
     # Permute axes so that z is v0's largest component; swap x and y when it is
     # negative, so that the winding (and the sign of det) is kept. Rays fall
     # into at most six permutations: work through them one at a time.
@@ -160,19 +181,27 @@ def _watertight_sheared(kx, ky, kz, v0, a, b, c):
 
 
 def triangle_normal(q1, q2, q3):
-    """The unit normal (q2 - q1) x (q3 - q1) / |...|; zero area is an error."""
-    n = cross(q2 - q1, q3 - q1)
-    nn = dot(n, n)
-    if np.any(~(nn > 0)):
+    """The unit normal (q2 - q1) x (q3 - q1) / |...|; zero area is an error.
+
+    The edges are scaled by one power of two first, so the cross product of
+    sides of 1e200 does not overflow, nor that of sides of 1e-100 underflow:
+    only points whose cross product is exactly zero (collinear) are refused,
+    whatever the size of the triangle.
+    """
+    (e1, e2), _, _ = differences([(q2, q1), (q3, q1)])
+    n = cross(e1, e2)
+    if np.any(max_abs(n) == 0):
         raise _validate.InputError(
             "q1, q2, q3 must span a triangle of nonzero area, got collinear points")
-    return n / np.sqrt(nn)[..., None]
+    return unit(n)
 
 
 def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
     """Where the ray from p0 along v0 meets the triangle q1 q2 q3 (either face).
 
     Returns None for a miss, else a `Hit` with `barycentric` = (t2, t3).
+    Triangles of any size in the float range work; a hit whose t or point
+    lies beyond the float range raises `RangeError`.
 
     >>> intersect_triangle([0.2, 0.3, 1], [0, 0, -1], [0, 0, 0], [1, 0, 0], [0, 1, 0])
     Hit(t=1.0000, point=(0.2000, 0.3000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.0000, 0.0000, 1.0000), barycentric=(0.2000, 0.3000))
@@ -181,9 +210,10 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
     q1, q2, q3 = (_validate.one_vector(q, name, dtype=p0.dtype)
                   for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
     n = triangle_normal(q1, q2, q3)
-    t1, t2, t3 = triangle_hits(p0, v0, q1, q2, q3, method)
+    t1, t2, t3, e = scaled_hits(p0, v0, q1, q2, q3, method)
     if not np.isfinite(t1):
         return None
+    t1 = _validate.representable(t1, e)
     return make_hit(p0, v0, t1, n, barycentric=(float(t2), float(t3)))
 
 
