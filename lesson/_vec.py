@@ -36,16 +36,24 @@ def unit(a):
 #
 # Squares of coordinates overflow from ~1e154 (1e19 in float32) and underflow
 # below ~1e-154, so |f|^2 - r^2 for a sphere of radius 1e160 is inf - inf. The
-# kernels therefore work in a frame scaled by one power of two 2**-e chosen so
-# that the largest magnitude lies in [0.5, 1), and scale the answer back.
+# kernels therefore work in a frame scaled by one power of two 2**-e, and scale
+# the answer back. The frame puts the largest magnitude as high as products of
+# `degree` of them (a few summed) allow: 2**509 for squares in float64, 2**338
+# for triple products (2**61, 2**39 in float32), so that small coordinates keep
+# as many binades above the subnormals as possible.
 # Multiplying by a power of two is exact (except into subnormals), so wherever
 # nothing overflowed or underflowed before, every result is bit-for-bit the
 # same as unscaled.
 
 
-def exponent(big):
-    """e with big * 2**-e in [0.5, 1): the scale of `big` (0 for big = 0)."""
-    return np.frexp(big)[1]
+def exponent(big, degree=None):
+    """e with big * 2**-e in [0.5, 1), or, given `degree`, in [2**(top - 1), 2**top)
+    with top the largest for which sums of a few products of `degree` such
+    numbers stay below the overflow threshold."""
+    e = np.frexp(big)[1]
+    if degree is None:
+        return e
+    return e - (np.finfo(np.asarray(big).dtype).maxexp // degree - 3)
 
 
 def scale(a, e):
@@ -69,12 +77,12 @@ def max_abs(a):
     return np.max(np.abs(a), axis=-1)
 
 
-def differences(pairs, scalars=()):
+def differences(pairs, scalars=(), degree=1):
     """Each p - o for the pairs (p, o), and each scalar, scaled by one power of two 2**-e.
 
     Returns (differences, scalars, e): per row, the largest magnitude of them
-    all lies in [0.5, 1), so that their squares and triple products neither
-    overflow nor underflow. Where a difference overflows (1e308 - -1e308)
+    all is put as high as products of `degree` of them allow (see `exponent`),
+    so that they neither overflow nor underflow. Where a difference overflows (1e308 - -1e308)
     the halves are subtracted instead: p / 2 - o / 2 is exact and finite.
     """
     with np.errstate(over="ignore", invalid="ignore"):
@@ -86,5 +94,5 @@ def differences(pairs, scalars=()):
         d = [np.where(k[..., None] > 0, scale(p, k[..., None]) - scale(o, k[..., None]), x)
              for (p, o), x in zip(pairs, d)]
     scalars = [scale(s, k) for s in scalars]
-    e = exponent(largest(*(max_abs(x) for x in d), *(np.abs(s) for s in scalars)))
+    e = exponent(largest(*(max_abs(x) for x in d), *(np.abs(s) for s in scalars)), degree)
     return [scale(x, e[..., None]) for x in d], [scale(s, e) for s in scalars], e + k

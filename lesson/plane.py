@@ -56,10 +56,10 @@ def scaled_t(p0, v0, a, n, method="difference"):
     # digit of it: n of length 1e200 would overflow the products.
     n = scale(n, exponent(max_abs(n))[..., None])
     if method == "difference":
-        (d,), _, e = differences([(a, p0)])
+        (d,), _, e = differences([(a, p0)], degree=2)
         num = dot(d, n)
     else:
-        e = exponent(largest(max_abs(a), max_abs(p0)))
+        e = exponent(largest(max_abs(a), max_abs(p0)), degree=2)
         num = dot(scale(a, e[..., None]), n) - dot(scale(p0, e[..., None]), n)
     den = dot(v0, n)
     # A ray all but parallel has a tiny den: scale it too, so that t itself

@@ -30,7 +30,7 @@ def reflect(v, n):
     if np.any(big == 0):
         raise _validate.InputError("n must not be the zero vector")
     n = scale(n, exponent(big)[..., None])
-    e = exponent(max_abs(v))[..., None]
+    e = exponent(max_abs(v), degree=2)[..., None]
     v = scale(v, e)
     return unscale(v - (2 * dot(v, n) / dot(n, n))[..., None] * n, e)
 

@@ -60,14 +60,14 @@ def sphere_roots(p0, v0, center, r, method="robust"):
 def _frame(p0, center, r):
     # f = p0 - center and r times 2**-e, max(|f|, r) in [0.5, 1): |f|^2 and r^2
     # of a sphere of radius 1e160 (or 1e-200) would overflow (underflow).
-    (f,), (r,), e = differences([(p0, center)], [r])
+    (f,), (r,), e = differences([(p0, center)], [r], degree=2)
     return f, r, e
 
 
 def _chord2(l, r):
     # r^2 - |l|^2 times 2**-2k, k the scale of max(|l|, r): a second scaling,
     # for a small sphere far away (r 1e-200 times |f|), whose r^2 would underflow.
-    k = exponent(largest(max_abs(l), r))
+    k = exponent(largest(max_abs(l), r), degree=2)
     l, r = scale(l, k[..., None]), scale(r, k)
     return r * r - dot(l, l), k
 

@@ -60,21 +60,21 @@ def triangle_hits(p0, v0, q1, q2, q3, method="watertight"):
 def scaled_hits(p0, v0, q1, q2, q3, method="watertight"):
     """`triangle_hits` in a frame scaled by 2**-e: (t1, t2, t3, e), the distance being t1 2**e.
 
-    The vertices (relative to p0, or to q1) are scaled by one power of two so
-    that the largest lies in [0.5, 1): the determinants are products of three
+    The vertices (relative to p0, or to q1) are scaled by one power of two
+    (`lesson._vec.differences`): the determinants are products of three
     coordinates, which overflow for sides of 1e103 (1e13 in float32) and
     underflow for tiny triangles. t1 beyond the float range comes out of
     `triangle_hits` as +inf; `intersect_triangle` raises `RangeError` there.
     """
     _validate.broadcast((("p0", p0), ("v0", v0), ("q1", q1), ("q2", q2), ("q3", q3)))
     if method == "watertight":
-        (a, b, c), _, e = differences([(q1, p0), (q2, p0), (q3, p0)])
+        (a, b, c), _, e = differences([(q1, p0), (q2, p0), (q3, p0)], degree=3)
         t1, t2, t3, hit = _watertight(v0, a, b, c)
     elif method == "moller-trumbore":
-        (s, e1, e2), _, e = differences([(p0, q1), (q2, q1), (q3, q1)])
+        (s, e1, e2), _, e = differences([(p0, q1), (q2, q1), (q3, q1)], degree=3)
         t1, t2, t3, hit = _moller_trumbore(v0, s, e1, e2, e)
     elif method == "solve":
-        (s, e1, e2), _, e = differences([(q1, p0), (q2, q1), (q3, q1)])
+        (s, e1, e2), _, e = differences([(q1, p0), (q2, q1), (q3, q1)], degree=3)
         t1, t2, t3, hit = _solve(v0, s, e1, e2)
     else:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
@@ -188,7 +188,7 @@ def triangle_normal(q1, q2, q3):
     only points whose cross product is exactly zero (collinear) are refused,
     whatever the size of the triangle.
     """
-    (e1, e2), _, _ = differences([(q2, q1), (q3, q1)])
+    (e1, e2), _, _ = differences([(q2, q1), (q3, q1)], degree=2)
     n = cross(e1, e2)
     if np.any(max_abs(n) == 0):
         raise _validate.InputError(
