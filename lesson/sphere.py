@@ -57,11 +57,14 @@ def sphere_roots(p0, v0, center, r, method="robust"):
     return unscale(t1, e), unscale(t2, e)
 
 
-def _frame(p0, center, r):
-    # f = p0 - center and r times 2**-e, max(|f|, r) in [0.5, 1): |f|^2 and r^2
-    # of a sphere of radius 1e160 (or 1e-200) would overflow (underflow).
+def _frame(p0, v0, center, r):
+    # f = p0 - center and r times 2**-e (see `lesson._vec`): |f|^2 and r^2 of
+    # a sphere of radius 1e160 (or 1e-200) would overflow (underflow). v0,
+    # which need not have unit length, is scaled on its own by 2**-ev, so a
+    # root t of the scaled problem is t 2**(e - ev) of the given one.
     (f,), (r,), e = differences([(p0, center)], [r], degree=2)
-    return f, r, e
+    ev = exponent(max_abs(v0))
+    return f, scale(v0, ev[..., None]), r, e, e - ev
 
 
 def _chord2(l, r):
@@ -77,7 +80,7 @@ def scaled_roots(p0, v0, center, r, method="robust"):
     if method not in METHODS:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     _validate.broadcast((("p0", p0), ("v0", v0), ("center", center)), (("r", r),))
-    f, r, e = _frame(p0, center, r)
+    f, v0, r, _, e = _frame(p0, v0, center, r)
     a = dot(v0, v0)
     b = 2 * dot(v0, f)
     c0 = dot(f, f) - r * r
@@ -135,8 +138,8 @@ def sphere_offset(p0, v0, t, center, r):
     ...               np.array([0.0, 0.0, 1e8]), 1.0).round(12).tolist()
     [0.6, 0.0, -0.8]
     """
-    f, r, e = _frame(p0, center, r)
-    t = scale(t, e)
+    f, v0, r, e, et = _frame(p0, v0, center, r)
+    t = scale(t, et)
     a = dot(v0, v0)
     m = dot(f, v0) / a
     l = f - m[..., None] * v0

@@ -67,31 +67,34 @@ def scaled_hits(p0, v0, q1, q2, q3, method="watertight"):
     `triangle_hits` as +inf; `intersect_triangle` raises `RangeError` there.
     """
     _validate.broadcast((("p0", p0), ("v0", v0), ("q1", q1), ("q2", q2), ("q3", q3)))
+    # v0 need not have unit length: scaled on its own, t1 is then in units of 2**ev v0.
+    ev = exponent(max_abs(v0))
+    v0 = scale(v0, ev[..., None])
     if method == "watertight":
         (a, b, c), _, e = differences([(q1, p0), (q2, p0), (q3, p0)], degree=3)
         t1, t2, t3, hit = _watertight(v0, a, b, c)
     elif method == "moller-trumbore":
         (s, e1, e2), _, e = differences([(p0, q1), (q2, q1), (q3, q1)], degree=3)
-        t1, t2, t3, hit = _moller_trumbore(v0, s, e1, e2, e)
+        t1, t2, t3, hit = _moller_trumbore(v0, s, e1, e2, e, ev)
     elif method == "solve":
         (s, e1, e2), _, e = differences([(q1, p0), (q2, q1), (q3, q1)], degree=3)
         t1, t2, t3, hit = _solve(v0, s, e1, e2)
     else:
         raise _validate.InputError(f"method must be one of {METHODS}, got {method!r}")
     hit &= t1 > 0
-    return np.where(hit, t1, np.inf), np.where(hit, t2, 0), np.where(hit, t3, 0), e
+    return np.where(hit, t1, np.inf), np.where(hit, t2, 0), np.where(hit, t3, 0), e - ev
 
 
 def _inside(t2, t3):
     return (t2 >= 0) & (t3 >= 0) & (t2 + t3 <= 1)
 
 
-def _moller_trumbore(v0, s, e1, e2, e):
-    # s = p0 - q1, e1, e2 in the frame scaled by 2**-e: the paper's absolute
-    # epsilon is applied to the unscaled det = det 2**(2e), as in the paper.
+def _moller_trumbore(v0, s, e1, e2, e, ev):
+    # s = p0 - q1, e1, e2 in the frame scaled by 2**-e, v0 by 2**-ev: the
+    # paper's absolute epsilon is applied to the unscaled det = det 2**(2e + ev).
     pvec = cross(v0, e2)
     det = dot(e1, pvec)
-    hit = np.abs(unscale(det, 2 * e)) >= MT_EPSILON
+    hit = np.abs(unscale(det, 2 * e + ev)) >= MT_EPSILON
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_det = 1 / np.where(hit, det, 1)
         t2 = dot(s, pvec) * inv_det
