@@ -46,7 +46,10 @@ def snell(v0, n, eta, method="vector"):
     """
     # eta is one number or one per ray, in the rays' dtype (float32 stays float32).
     eta = _validate.positive(eta, "eta", dtype=v0.dtype)
-    _validate.broadcast((("v0", v0), ("n", n)), (("eta", eta),))
+    rays = _validate.broadcast((("v0", v0), ("n", n)))
+    if _validate.broadcast((("v0", v0), ("n", n)), (("eta", eta),)) != rays:
+        raise _validate.InputError(
+            f"eta must be one number or one per ray, shape {rays}, got shape {eta.shape}")
     if method == "angles":
         return _snell_angles(v0, n, eta)
     if method != "vector":

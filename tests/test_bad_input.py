@@ -346,3 +346,124 @@ def test_cli_missing_file_and_bad_option(tmp_path):
                           "-1"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and len(out.stderr.splitlines()) == 1
     assert "max_bounces" in out.stderr
+
+
+# === Complex, huge ints, shapes, t_min, aliasing (issue 8) === #
+
+def _public_calls(x):
+    """Each public entry point with the argument named by the key replaced by x."""
+    tri = ((0, 0, 0), (1, 0, 0), (0, 1, 0))
+    return {
+        "p0": lambda: lesson.intersect_plane(x, (0, 0, 1), (0, 0, 1)),
+        "v0": lambda: lesson.intersect_sphere((0, 0, -5), x, 1),
+        "n": lambda: lesson.reflect((1, 2, 3), x),
+        "v": lambda: lesson.refract(x, (0, 1, 0), 1, 1.5),
+        "q2": lambda: lesson.intersect_triangle((0.2, 0.2, 1), (0, 0, -1), tri[0], x, tri[2]),
+        "center": lambda: lesson.Sphere(x, 1),
+        "point": lambda: lesson.Plane(x, (0, 0, 1)),
+        "normal": lambda: lesson.Plane((0, 0, 0), x),
+        "q3": lambda: lesson.Triangle(tri[0], tri[1], x),
+        "origins": lambda: lesson.Scene([lesson.Sphere((0, 0, 0), 1)]).trace_many([x], [(0, 0, 1)]),
+    }
+
+
+@pytest.mark.parametrize("name", list(_public_calls(None)))
+@pytest.mark.parametrize("x", [(1j, 0, 1), np.array([1, 0, 1], dtype=complex), (1 + 0j, 2, 3)])
+def test_complex_refused(name, x):
+    with raises_naming(name, "complex"):
+        _public_calls(x)[name]()
+
+
+@pytest.mark.parametrize("name", list(_public_calls(None)))
+def test_huge_ints_refused(name):
+    with raises_naming(name):
+        _public_calls((10**400, 0, 1))[name]()
+
+
+@pytest.mark.parametrize("name", ["r", "glass"])
+@pytest.mark.parametrize("x", [True, "1.5", 1.5j, [1.0, 2.0], 10**400, NAN, -1.0])
+def test_bad_sphere_numbers(name, x):
+    kwargs = {"r": 1.0, name: x}
+    with raises_naming(name):
+        lesson.Sphere((0, 0, 0), **kwargs)
+
+
+@pytest.mark.parametrize("x", [True, "1.5", 1.5j, [1.0, 2.0], NAN])
+def test_bad_radius_and_indices(x):
+    with raises_naming("r"):
+        lesson.intersect_sphere((0, 0, -5), (0, 0, 1), x)
+    with raises_naming("n1"):
+        lesson.refract((0.6, -0.8, 0), (0, 1, 0), x, 1.5)
+    with raises_naming("eta"):
+        lesson.refraction.snell(np.array([0.6, -0.8, 0]), np.array([0, 1.0, 0]), x)
+
+
+@pytest.mark.parametrize("t_min", ["1e-9", None, NAN, INF, -1e-9, 1j, True, [1e-9, 2e-9]])
+def test_bad_t_min(t_min):
+    with raises_naming("t_min"):
+        lesson.Scene([lesson.Sphere((0, 0, 0), 1)], t_min=t_min)
+
+
+def test_good_t_min():
+    assert lesson.Scene([lesson.Sphere((0, 0, 0), 1)], t_min=0).t_min == 0.0
+    assert lesson.Scene([lesson.Sphere((0, 0, 0), 1)], t_min=np.float32(1e-6)).t_min > 0
+
+
+def test_shapes_that_do_not_broadcast():
+    p0, v0 = np.zeros((4, 3)), np.tile([0, 0, 1.0], (5, 1))
+    scene = lesson.Scene([lesson.Sphere((0, 0, 5), 1)])
+    with raises_naming("origins", "directions", "(4, 3)", "(5, 3)"):
+        scene.trace_many(p0, v0)
+    with raises_naming("p0", "v0", "(4, 3)", "(5, 3)"):
+        lesson.sphere.sphere_roots(p0, v0, np.zeros(3), 1.0)
+    with raises_naming("p0", "v0", "(4, 3)", "(5, 3)"):
+        lesson.triangle.triangle_hits(p0, v0, np.zeros(3), np.eye(3)[0], np.eye(3)[1])
+    with raises_naming("p0", "v0", "(4, 3)", "(5, 3)"):
+        lesson.plane.plane_t(p0, v0, np.zeros(3), np.eye(3)[2])
+    with raises_naming("v", "n", "(4, 3)", "(5, 3)"):
+        lesson.reflect(p0 + 1, v0)
+    with raises_naming("eta"):
+        lesson.refraction.snell(v0, v0, np.ones(4))
+
+
+def _arrays(obj):
+    return [getattr(obj, f) for f in getattr(type(obj), "__dataclass_fields__", ())
+            if isinstance(getattr(obj, f), np.ndarray)]
+
+
+def test_no_aliasing():
+    p, n = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 2.0])
+    plane = lesson.Plane(p, n)
+    assert not np.shares_memory(plane.point, p) and not np.shares_memory(plane.normal, n)
+    p0, v0 = np.array([0.0, 0.0, 3.0]), np.array([0.0, 0.0, -1.0])
+    hit = plane.intersect(p0, v0)
+    for a in _arrays(hit):
+        for b in (p, n, p0, v0, plane.point, plane.normal):
+            assert not np.shares_memory(a, b)
+    hit.normal[:] = 7
+    assert plane.normal.tolist() == [0, 0, 1]
+    c = np.array([0.0, 0.0, 0.0])
+    sphere = lesson.Sphere(c, 1)
+    assert not np.shares_memory(sphere.center, c)
+    q = [np.array(x, dtype=float) for x in ((0, 0, 0), (1, 0, 0), (0, 1, 0))]
+    tri = lesson.Triangle(*q)
+    assert not any(np.shares_memory(getattr(tri, name), x) for name, x in zip(("q1", "q2", "q3"), q))
+    for h in (lesson.intersect_plane(p0, v0, n), lesson.intersect_sphere(p0, v0, 1.0, c),
+              lesson.intersect_triangle(np.array([0.2, 0.2, 1]), v0, *q), sphere.intersect(p0, v0),
+              tri.intersect(np.array([0.2, 0.2, 1]), v0)):
+        for a in _arrays(h):
+            for b in (p0, v0, n, c, sphere.center, tri.normal, *q):
+                assert not np.shares_memory(a, b)
+    scene = lesson.Scene([plane, sphere])
+    path = scene.trace(p0, v0)
+    for a in _arrays(path):
+        for b in (p0, v0, plane.point, plane.normal, sphere.center):
+            assert not np.shares_memory(a, b)
+    p0[:] = 9
+    assert path.p0.tolist() == [0, 0, 3]
+    origins, dirs = np.tile([0.0, 0, 3], (3, 1)), np.tile([0.0, 0, -1], (3, 1))
+    paths = scene.trace_many(origins, dirs)
+    for a in _arrays(paths):
+        assert not np.shares_memory(a, origins) and not np.shares_memory(a, dirs)
+    v = np.array([1.0, -1.0, 0.0])
+    assert not np.shares_memory(lesson.reflect(v, (0, 1, 0)), v)
