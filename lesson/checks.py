@@ -1,19 +1,38 @@
 """Self-checks for the course's exercises: run the student's function, say how it did.
 
-Each `check_*` function takes the student's answer (a function, or a value),
-runs it on ordinary cases and on hard ones (the cases where a naive
-computation breaks), compares with `lesson`'s own functions and returns a
-`Feedback`:
+Each `check_*` function takes the student's answer (a function), runs it on
+ordinary cases and on hard ones (the cases where a naive computation breaks),
+compares with `lesson`'s own functions and returns a `Feedback`:
 
 - "correct" when every case passes;
 - "not yet" with the first failing case: its input, what was expected there,
   what came back and a hint. Where the expected value would give the
   exercise's own answer away, the message says what is wrong without it;
-- "not answered yet" when the answer is still the stub (the function raises
-  NotImplementedError, or the value is None).
+- "not answered yet" when the answer is None, or still the untouched stub: a
+  function whose whole body is `raise NotImplementedError(...)` (a docstring
+  and comments aside), as the student notebooks hand it out. A
+  NotImplementedError raised anywhere else (a branch still marked TODO, a
+  helper that is itself a stub) is "not yet", with the case.
 
-A check never raises because of the student's answer: a wrong type, a wrong
-shape, NaN or an exception inside the student's code all become "not yet".
+A check never raises because of the student's answer. Whatever the student's
+function does becomes "not yet": a wrong type or shape, complex numbers, NaN,
+any exception, even SystemExit, GeneratorExit or another BaseException, an
+answer whose repr or iteration fails, and a function that does not return
+within the time limit. Only the user's interrupt (the stop button,
+KeyboardInterrupt) stops a check; it is raised again, naming the case that
+was running.
+
+The time limit is `TIME_LIMIT` seconds per case (for the call, and again for
+reading its answer), or `time_limit=` given to a check; `math.inf` turns it
+off. In the main thread (a Jupyter kernel, Voila, a script) a repeating
+SIGALRM timer stops pure-Python loops and sleeps, also loops that catch the
+interrupt with `except BaseException`, and leaves the kernel as it was.
+Elsewhere (another thread, Windows) the call runs in a daemon thread that is
+asked to stop at the limit; the check answers either way, but a thread that
+will not stop runs on in the background. What no limit can stop: a single
+long call into C (one huge numpy operation), code that swallows the interrupt
+in several nested loops at once, code that resets SIGALRM itself, and
+`os._exit`, which ends the kernel.
 
 >>> import lesson
 >>> check_reflect(lambda v0, n: lesson.reflect(v0, n)).status
@@ -21,18 +40,39 @@ shape, NaN or an exception inside the student's code all become "not yet".
 >>> check_reflect(lambda v0, n: v0).status
 'not yet'
 >>> def stub(v0, n):
-...     raise NotImplementedError
+...     raise NotImplementedError("your code here")
 >>> check_reflect(stub).status
 'not answered yet'
+>>> check_reflect(None).status
+'not answered yet'
+>>> def endless(v0, n):
+...     while True:
+...         pass
+>>> print(check_reflect(endless, time_limit=0.2).message.splitlines()[3])
+  problem:  your reflect_dir did not return within 0.2 s on case 1: a loop that never ends, or a long sleep?
 """
 
 import copy
+import dis
+import functools
+import inspect
+import math
+import reprlib
+import signal
+import sys
+import threading
+import time
 import warnings
+from collections.abc import Iterator, Mapping, Set
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 CORRECT, NOT_YET, NOT_ANSWERED = "correct", "not yet", "not answered yet"
+
+TIME_LIMIT = 5.0
+"""Seconds a student's function may take on one case (and again to read its answer)."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +107,13 @@ class _Wrong(Exception):
     """Raised by a comparison: the answer is wrong, with a description of how."""
 
 
+class _TimeUp(BaseException):
+    """Raised into the student's code when its time is up (private: nobody else raises it)."""
+
+
+_STOPS = (KeyboardInterrupt, _TimeUp)  # never caught as feedback by the helpers below
+
+
 # === Showing numbers and vectors in the messages === #
 
 
@@ -75,27 +122,47 @@ def _num(x):
         if abs(float(x)) < 1e7 or float(x) == 0 else f"{float(x):.6e}"
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxtuple = 60, 120, 8, 8
+
+
 def _show(x):
-    """A short, stable text form of an input or a result."""
+    """A short, stable text form of an input or a result; never raises, whatever x is.
+
+    >>> _show([1, 2.5]), _show(1 + 2j), _show(True)
+    ('(1, 2.5)', '(1+2j)', 'True')
+    """
+    try:
+        return _short(_show_unguarded(x))
+    except _STOPS:
+        raise
+    except BaseException:
+        return f"a {type(x).__name__} that cannot be shown"
+
+
+def _show_unguarded(x):
     if x is None:
         return "None"
     if isinstance(x, (bool, np.bool_)):
         return str(bool(x))
     if isinstance(x, (int, float, np.integer, np.floating)):
         return _num(x)
-    if isinstance(x, str):
-        return repr(x)
+    if isinstance(x, (complex, np.complexfloating)):
+        return repr(complex(x))
+    if isinstance(x, (str, bytes, bytearray, Mapping, Set, Iterator)):
+        return _REPR.repr(x)
     if hasattr(x, "objects") and hasattr(x, "trace"):
         return f"a Scene of {len(x.objects)} objects"
     try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        return _short(repr(x))
-    if a.ndim == 1 and a.size <= 6:
-        return "(" + ", ".join(_num(v) for v in a) + ")"
-    if a.ndim >= 2 and a.shape[-1] == 3 and a.size <= 24:
-        return "[" + ", ".join(_show(r) for r in a) + "]"
-    return _short(repr(x))
+        a = np.asarray(x)
+    except Exception:
+        a = None
+    if a is not None and a.dtype.kind in "iufc":
+        if a.ndim == 1 and a.size <= 6:
+            return "(" + ", ".join(_show(v) for v in a) + ")"
+        if a.ndim >= 2 and a.shape[-1] == 3 and a.size <= 24:
+            return "[" + ", ".join(_show(r) for r in a) + "]"
+    return _REPR.repr(x)
 
 
 def _short(s, n=120):
@@ -106,46 +173,292 @@ def _show_args(args):
     return ", ".join(f"{k} = {_show(v)}" for k, v in args.items())
 
 
-# === Running the student's code === #
+# === Running the student's code under a time limit === #
 
 
-def _call(fn, args):
-    """fn(**args) on copies (so a student's in-place change cannot spoil the next case).
+class _Outcome(NamedTuple):
+    """What came of running some code: its value, or what it raised, or that time ran out."""
 
-    Warnings from the student's code (numpy's "invalid value in sqrt") are
-    silenced: the comparison reports what came of them.
+    value: object = None
+    error: BaseException | None = None
+    timed_out: bool = False
+
+
+def _limit(time_limit):
+    seconds = TIME_LIMIT if time_limit is None else time_limit
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds > 0:
+        raise ValueError(f"time_limit should be a number of seconds > 0, got {seconds!r}")
+    return float(seconds)
+
+
+def _attempt(work, seconds):
+    """work() with warnings silenced, stopped after `seconds`: an _Outcome, never an exception.
+
+    >>> _attempt(lambda: 1 / 0, 1.0).error
+    ZeroDivisionError('division by zero')
+    >>> _attempt(lambda: time.sleep(10), 0.1).timed_out
+    True
     """
+    if math.isinf(seconds):
+        return _run(work)
+    if hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread():
+        return _Alarm(seconds).run(work)
+    return _run_in_thread(work, seconds)
+
+
+def _run(work):
+    """work() with warnings silenced (the comparison reports what came of them)."""
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        return fn(**{k: copy.deepcopy(v) for k, v in args.items()})
+        try:
+            return _Outcome(value=work())
+        except _TimeUp:
+            return _Outcome(timed_out=True)
+        except BaseException as e:  # SystemExit, GeneratorExit...: feedback, the kernel lives
+            return _Outcome(error=e)
 
 
-def run_cases(name, fn, cases, compare, show_expected=_show):
-    """Run `fn` on every case; the first failure (or the stub) decides the feedback."""
+def _ours(frame):
+    return frame.f_globals is globals()
+
+
+class _Alarm:
+    """A SIGALRM timer for code running in the main thread.
+
+    At the limit, and then every `tick` seconds, the handler raises _TimeUp in
+    the code that is running (a raising handler also ends a time.sleep). Code
+    that catches it and goes on gets a line tracer too, which raises again on
+    its next line outside the `try`. Neither raises in this module's own
+    frames, so the clean-up here always runs; it restores the previous handler,
+    timer and tracer.
+    """
+
+    tick = 0.05
+
+    def __init__(self, seconds):
+        self.seconds, self.active, self.fired = seconds, False, False
+
+    def on_signal(self, signum, frame):
+        if not self.active:
+            return
+        self.fired = True
+        if frame is None or _ours(frame):
+            return  # our own code is finishing: leave it be, the next tick comes soon
+        sys.settrace(self.trace)
+        while frame is not None and not _ours(frame):
+            frame.f_trace = self.trace
+            frame = frame.f_back
+        raise _TimeUp
+
+    def trace(self, frame, event, arg):
+        if not self.active or _ours(frame):
+            return None
+        if event == "exception":  # raising here would replace it inside the student's try
+            return self.trace
+        raise _TimeUp
+
+    def run(self, work):
+        try:
+            previous = signal.signal(signal.SIGALRM, self.on_signal)
+        except ValueError:  # not the main interpreter
+            return _run_in_thread(work, self.seconds)
+        tracer, started = sys.gettrace(), time.monotonic()
+        self.active = True
+        delay, interval = signal.setitimer(signal.ITIMER_REAL, self.seconds, self.tick)
+        try:
+            outcome = _run(work)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            sys.settrace(tracer)
+            for _ in range(3):  # a signal already on its way reaches the still silent handler
+                self.active = False
+            signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
+            if delay:  # somebody else's timer was running: let it go on
+                left = delay - (time.monotonic() - started)
+                signal.setitimer(signal.ITIMER_REAL, max(left, 1e-6), interval)
+        return _Outcome(timed_out=True) if self.fired else outcome
+
+
+def _run_in_thread(work, seconds):
+    """work() in a daemon thread, asked to stop (an async _TimeUp) if it runs past `seconds`."""
+    box = []
+    worker = threading.Thread(target=lambda: box.append(_run(work)), daemon=True,
+                              name="lesson.checks")
+    worker.start()
+    try:
+        worker.join(seconds)
+    finally:
+        if worker.is_alive():
+            _stop_thread(worker)
+    return box[0] if box else _Outcome(timed_out=True)
+
+
+def _stop_thread(worker, tries=10):
+    try:
+        import ctypes
+
+        set_async_exc = ctypes.pythonapi.PyThreadState_SetAsyncExc
+    except (ImportError, AttributeError):  # not CPython: the thread runs on
+        return
+    for _ in range(tries):
+        set_async_exc(ctypes.c_ulong(worker.ident), ctypes.py_object(_TimeUp))
+        worker.join(_Alarm.tick)
+        if not worker.is_alive():
+            return
+
+
+def _text(make, fallback, seconds):
+    """make() (text about the student's objects) under the time limit, else `fallback`."""
+    outcome = _attempt(make, seconds)
+    if isinstance(outcome.error, KeyboardInterrupt):
+        raise outcome.error
+    return fallback if outcome.error is not None or outcome.timed_out else outcome.value
+
+
+def _raised(e):
+    text = str(e)
+    return type(e).__name__ + (f": {_short(text, 200)}" if text else "")
+
+
+# === The student's function: its signature, and the untouched stub === #
+
+
+def _signature_problem(name, fn, params):
+    """A message if fn cannot be called with len(params) positional arguments, else None."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):  # a builtin, or no signature to read: just call it
+        return None
+    try:
+        sig.bind(*params)
+    except TypeError:
+        return (f"not yet: {name} should take ({', '.join(params)}), in that order; "
+                f"yours takes {_short(str(sig))}.")
+    return None
+
+
+def _code(fn):
+    """The code object of fn's own body (through decorators and partials), or None."""
+    for _ in range(10):
+        fn = inspect.unwrap(fn)
+        if isinstance(fn, functools.partial):
+            fn = fn.func
+        elif inspect.ismethod(fn):
+            fn = fn.__func__
+        else:
+            break
+    code = getattr(fn, "__code__", None)
+    if code is None and not inspect.isroutine(fn):
+        code = getattr(getattr(type(fn), "__call__", None), "__code__", None)
+    return code if inspect.iscode(code) else None
+
+
+_STUB_OPS = {"RESUME", "NOP", "CACHE", "EXTENDED_ARG", "COPY_FREE_VARS", "MAKE_CELL",
+             "LOAD_GLOBAL", "LOAD_NAME", "LOAD_CONST", "PUSH_NULL", "PRECALL", "CALL",
+             "CALL_FUNCTION", "KW_NAMES", "RAISE_VARARGS"}
+
+
+def _only_raises(code):
+    """Whether the body of `code` is just `raise NotImplementedError(...)`.
+
+    >>> def stub(p0, v0, n):
+    ...     "A docstring."
+    ...     raise NotImplementedError("your code here")
+    >>> def started(p0, v0, n):
+    ...     t = 1
+    ...     raise NotImplementedError("your code here")
+    >>> _only_raises(stub.__code__), _only_raises(started.__code__)
+    (True, False)
+    """
+    for ins in dis.get_instructions(code):
+        if ins.opname == "RAISE_VARARGS":
+            return True
+        if ins.opname not in _STUB_OPS or (ins.opname in ("LOAD_GLOBAL", "LOAD_NAME")
+                                           and ins.argval != "NotImplementedError"):
+            return False
+    return False
+
+
+def _is_stub(code, error):
+    """Whether `error` is the untouched stub's NotImplementedError, raised by its own body."""
+    if not isinstance(error, NotImplementedError) or code is None:
+        return False
+    tb = error.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and tb.tb_frame.f_code is code and _only_raises(code)
+
+
+def _inspect(name, fn, params):
+    """(signature problem or None, fn's code or None)."""
+    return _signature_problem(name, fn, params), _code(fn)
+
+
+# === Running the cases === #
+
+
+def run_cases(name, fn, cases, compare, show_expected=_show, time_limit=None):
+    """Run `fn` on every case; the first failure (or the stub) decides the feedback.
+
+    `fn` is called positionally, in the order of the case's args, on copies of
+    them; each call, and the reading of its answer, gets `time_limit` seconds
+    (default TIME_LIMIT).
+    """
+    seconds = _limit(time_limit)
+    if fn is None:
+        return _not_answered(name)
     if not callable(fn):
-        return Feedback(NOT_YET, f"not yet: {name} should be a function, got {_short(repr(fn))}.")
+        shown = _text(lambda: _show(fn), f"a {type(fn).__name__}", seconds)
+        return Feedback(NOT_YET, f"not yet: {name} should be a function, got {shown}.")
+    params = list(cases[0].args)
+    problem, code = _text(lambda: _inspect(name, fn, params), (None, None), seconds)
+    if problem:
+        return Feedback(NOT_YET, problem)
     for k, case in enumerate(cases, 1):
         where = f"case {k} of {len(cases)} ({case.label}{', a hard case' if case.hard else ''})"
         try:
-            got = _call(fn, case.args)
-        except NotImplementedError:
-            return _not_answered(name)
-        except Exception as e:  # the student's code failed: that is feedback, not a crash
-            return _not_yet(where, case, f"your {name} raised {type(e).__name__}: "
-                                        f"{_short(str(e), 200)}", show_expected)
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                compare(got, case)
-        except _Wrong as e:
-            return _not_yet(where, case, str(e), show_expected)
-        except Exception as e:  # an answer of a kind the comparison cannot even read
-            return _not_yet(where, case, f"could not read the answer {_short(repr(got))} "
-                                        f"({type(e).__name__}: {_short(str(e), 120)})",
-                            show_expected)
+            feedback = _run_case(name, fn, code, case, k, where, compare, show_expected, seconds)
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt(f"the check of {name} was stopped during {where}; "
+                                    f"input: {_show_args(case.args)}") from None
+        if feedback is not None:
+            return feedback
     n_hard = sum(c.hard for c in cases)
     return Feedback(CORRECT, f"correct: {name} passes all {len(cases)} cases "
                              f"({len(cases) - n_hard} ordinary, {n_hard} hard).")
+
+
+def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
+    """None if fn passes the case, else the Feedback."""
+    args = [copy.deepcopy(v) for v in case.args.values()]  # the student may change them
+    called = _attempt(lambda: fn(*args), seconds)
+    if isinstance(called.error, KeyboardInterrupt):
+        raise called.error
+    if called.timed_out:
+        problem = (f"your {name} did not return within {_num(seconds)} s on case {k}: "
+                   "a loop that never ends, or a long sleep?")
+    elif called.error is not None:
+        if k == 1 and _is_stub(code, called.error):
+            return _not_answered(name)
+        error = called.error
+        problem = f"your {name} raised " + _text(lambda: _raised(error), type(error).__name__,
+                                                  seconds) + f" on case {k}"
+    else:
+        got = called.value
+        checked = _attempt(lambda: compare(got, case), seconds)
+        if checked.error is None and not checked.timed_out:
+            return None
+        if isinstance(checked.error, KeyboardInterrupt):
+            raise checked.error
+        if isinstance(checked.error, _Wrong):
+            problem = str(checked.error)
+        else:  # an answer of a kind the comparison cannot even read, or that takes for ever
+            why = (f"reading it took more than {_num(seconds)} s" if checked.timed_out
+                   else _text(lambda: _raised(checked.error), type(checked.error).__name__,
+                              seconds))
+            shown = _text(lambda: _show(got), f"a {type(got).__name__}", seconds)
+            problem = f"could not read the answer {shown} ({why})"
+    return _not_yet(where, case, problem, show_expected)
 
 
 def _not_answered(name):
@@ -164,29 +477,53 @@ def _not_yet(where, case, problem, show_expected):
 # === Comparing results === #
 
 
-def _vector(x, what):
+def _reals(x, what, size):
+    """x as a float array of `size` numbers, refusing what only looks like numbers.
+
+    Complex numbers (even with a zero imaginary part), True/False, text and
+    iterators are wrong answers here, not numbers to convert.
+
+    >>> _reals([1, 2, 3], "v1", 3)
+    array([1., 2., 3.])
+    >>> _reals(np.array([1, 0, 0]) + 0j, "v1", 3)
+    Traceback (most recent call last):
+    lesson.checks._Wrong: v1 should be real numbers, not complex: got ((1+0j), 0j, 0j)
+    """
+    numbers = "a number" if size == 1 else f"{size} numbers"
+    if isinstance(x, (str, bytes, bytearray, Mapping, Set, Iterator)):
+        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}")
+    items = list(x) if isinstance(x, (list, tuple)) and len(x) <= size else [x]
+    for item in items:  # numpy would quietly turn True into 1.0
+        if isinstance(item, (bool, np.bool_)):
+            raise _Wrong(f"{what} should be {numbers}, not True/False: got {_show(x)}")
     try:
-        a = np.asarray(x, dtype=float)
+        a = np.asarray(x)
+    except Exception:
+        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}") from None
+    if a.size != size or (size > 1 and a.shape != (size,)):
+        raise _Wrong(f"{what} should be {numbers}, got shape {a.shape}")
+    for item in (a.ravel().tolist() if a.dtype.kind == "O" else [a.ravel()[0]]):
+        if isinstance(item, (complex, np.complexfloating)) or a.dtype.kind == "c":
+            raise _Wrong(f"{what} should be real numbers, not complex: got {_show(x)}")
+        if isinstance(item, (bool, np.bool_)):
+            raise _Wrong(f"{what} should be {numbers}, not True/False: got {_show(x)}")
+    if a.dtype.kind not in "iufO":
+        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}")
+    try:
+        a = a.astype(float).reshape(size)
     except (TypeError, ValueError):
-        raise _Wrong(f"{what} should be 3 numbers, got {_short(repr(x))}") from None
-    if a.shape != (3,):
-        raise _Wrong(f"{what} should have shape (3,), got shape {a.shape}")
+        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}") from None
     if not np.all(np.isfinite(a)):
-        raise _Wrong(f"{what} is not finite: {_show(a)}")
+        raise _Wrong(f"{what} is not finite: {_show(a if size > 1 else a[0])}")
     return a
 
 
+def _vector(x, what):
+    return _reals(x, what, 3)
+
+
 def _number(x, what):
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise _Wrong(f"{what} should be a number, got {_short(repr(x))}") from None
-    if a.size != 1:
-        raise _Wrong(f"{what} should be one number, got shape {a.shape}")
-    v = float(a.reshape(()))
-    if not np.isfinite(v):
-        raise _Wrong(f"{what} is not finite: {v}")
-    return v
+    return float(_reals(x, what, 1)[0])
 
 
 def _close(got, want, what, atol, rtol=1e-9):
@@ -200,7 +537,7 @@ def _hit_triple(got):
         got = (got.t, got.point, got.direction)
     if not isinstance(got, (tuple, list)) or len(got) != 3:
         raise _Wrong(f"return None for a miss, or the three values (t, p1, v1); "
-                     f"got {_short(repr(got))}")
+                     f"got {_show(got)}")
     return _number(got[0], "t"), _vector(got[1], "p1"), _vector(got[2], "v1")
 
 
@@ -267,17 +604,18 @@ def plane_cases():
     return cases
 
 
-def check_plane(hit_plane):
+def check_plane(hit_plane, *, time_limit=None):
     """Check `hit_plane(p0, v0, n)`: None for a miss, else (t, p1, v1) (or a lesson.Hit).
 
     >>> import lesson
     >>> check_plane(lesson.intersect_plane).status
     'correct'
     """
-    return run_cases("hit_plane", hit_plane, plane_cases(), _compare_hit, _show_hit)
+    return run_cases("hit_plane", hit_plane, plane_cases(), _compare_hit, _show_hit,
+                     time_limit=time_limit)
 
 
-def check_reflect(reflect_dir):
+def check_reflect(reflect_dir, *, time_limit=None):
     """Check `reflect_dir(v0, n)` -> v1, the mirror image of v0 in the plane with unit normal n."""
     from .reflection import reflect
 
@@ -299,7 +637,7 @@ def check_reflect(reflect_dir):
     def compare(got, case):
         _close(_vector(got, "v1"), case.expected, "v1", 1e-12)
 
-    return run_cases("reflect_dir", reflect_dir, cases, compare)
+    return run_cases("reflect_dir", reflect_dir, cases, compare, time_limit=time_limit)
 
 
 # === Exercise 2: the sphere === #
@@ -349,14 +687,15 @@ def sphere_cases():
     return cases
 
 
-def check_sphere(hit_sphere):
+def check_sphere(hit_sphere, *, time_limit=None):
     """Check `hit_sphere(p0, v0, r)` for the sphere of radius r about the origin.
 
     >>> import lesson
     >>> check_sphere(lambda p0, v0, r: lesson.intersect_sphere(p0, v0, r)).status
     'correct'
     """
-    return run_cases("hit_sphere", hit_sphere, sphere_cases(), _compare_hit, _show_hit)
+    return run_cases("hit_sphere", hit_sphere, sphere_cases(), _compare_hit, _show_hit,
+                     time_limit=time_limit)
 
 
 # === Exercise 3: the triangle === #
@@ -401,14 +740,15 @@ def triangle_cases():
     return cases
 
 
-def check_triangle(hit_triangle):
+def check_triangle(hit_triangle, *, time_limit=None):
     """Check `hit_triangle(p0, v0, q1, q2, q3)`: None for a miss, else (t, p1, v1).
 
     >>> import lesson
     >>> check_triangle(lesson.intersect_triangle).status
     'correct'
     """
-    return run_cases("hit_triangle", hit_triangle, triangle_cases(), _compare_hit, _show_hit)
+    return run_cases("hit_triangle", hit_triangle, triangle_cases(), _compare_hit, _show_hit,
+                     time_limit=time_limit)
 
 
 # === Exercise 4: bouncing between triangles === #
@@ -445,7 +785,38 @@ def bounce_cases():
     return cases
 
 
-def check_bounces(bounce_sequence):
+def _triangle_numbers(got, n):
+    """The answer as a list of whole numbers, read no further than n + 1 of them (more
+    than n is wrong already).
+
+    A list, a tuple or a 1-d numpy array; text, dicts, sets and generators are
+    refused unread (a generator may never end).
+
+    >>> _triangle_numbers((1, 2.0, np.int64(1)), 3)
+    [1, 2, 1]
+    >>> _triangle_numbers(iter([1, 2]), 2)
+    Traceback (most recent call last):
+    lesson.checks._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
+    """
+    if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
+        raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
+                     "(make a list of the triangle numbers)")
+    if isinstance(got, np.ndarray) and got.ndim == 1:
+        got = got.tolist() if got.size <= n + 1 else got[: n + 1].tolist() + [0]
+    if not isinstance(got, (list, tuple)):
+        raise _Wrong(f"return a list of triangle numbers such as [1, 2], got {_show(got)}")
+    seq = []
+    for x in got[: n + 1]:
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer,
+                                                                  np.floating)):
+            raise _Wrong(f"triangle numbers are whole numbers, got {_show(x)}")
+        if not (math.isfinite(x) and float(x) == int(x)):
+            raise _Wrong("triangle numbers are whole numbers")
+        seq.append(int(x))
+    return seq
+
+
+def check_bounces(bounce_sequence, *, time_limit=None):
     """Check `bounce_sequence(triangles, p0, v0)` -> the triangles hit, in order, counted from 1.
 
     Exercise 4's own answer is never shown: only whether it is right.
@@ -454,12 +825,7 @@ def check_bounces(bounce_sequence):
     'not yet'
     """
     def compare(got, case):
-        try:
-            seq = [int(x) for x in got]
-        except (TypeError, ValueError):
-            raise _Wrong(f"return a list of triangle numbers, got {_short(repr(got))}") from None
-        if any(float(x) != int(x) for x in got):
-            raise _Wrong("triangle numbers are whole numbers")
+        seq = _triangle_numbers(got, len(case.expected))
         want = case.expected
         if seq == want:
             return
@@ -468,9 +834,10 @@ def check_bounces(bounce_sequence):
                 raise _Wrong(f"you found {len(seq)} bounces; that is not the right number")
             raise _Wrong("the right number of bounces, but not the right triangles "
                          "(count triangles from 1)")
-        raise _Wrong(f"got {seq}")
+        raise _Wrong(f"got {seq}{'...' if len(seq) > len(want) else ''}")
 
-    return run_cases("bounce_sequence", bounce_sequence, bounce_cases(), compare)
+    return run_cases("bounce_sequence", bounce_sequence, bounce_cases(), compare,
+                     time_limit=time_limit)
 
 
 # === Exercise 5: refraction and reflectance === #
@@ -504,7 +871,7 @@ def refraction_cases():
     return cases
 
 
-def check_refract(refract_dir):
+def check_refract(refract_dir, *, time_limit=None):
     """Check `refract_dir(v0, n, eta)` -> the unit refracted v1, or None on total internal reflection.
 
     >>> from lesson.refraction import snell
@@ -521,10 +888,10 @@ def check_refract(refract_dir):
         v1 = _vector(got, "v1")
         _close(v1, case.expected, "v1", 1e-9)
 
-    return run_cases("refract_dir", refract_dir, refraction_cases(), compare)
+    return run_cases("refract_dir", refract_dir, refraction_cases(), compare, time_limit=time_limit)
 
 
-def check_schlick(schlick_R):
+def check_schlick(schlick_R, *, time_limit=None):
     """Check `schlick_R(cos_i, n1, n2)` -> Schlick's reflectance, 1 on total internal reflection.
 
     >>> import lesson
@@ -548,7 +915,7 @@ def check_schlick(schlick_R):
     def compare(got, case):
         _close(_number(got, "R"), case.expected, "R", 1e-9)
 
-    return run_cases("schlick_R", schlick_R, cases, compare)
+    return run_cases("schlick_R", schlick_R, cases, compare, time_limit=time_limit)
 
 
 # === Exercise 6: an aim that bounces off every sphere === #
@@ -574,7 +941,7 @@ def aim_scenes():
              True)]
 
 
-def check_aim(find_aim, min_each=2):
+def check_aim(find_aim, min_each=2, *, time_limit=None):
     """Check `find_aim(scene, p0)` -> a direction v0 off which the ray hits every sphere
     at least `min_each` times (traced by lesson.Scene, up to 100 bounces).
 
@@ -598,4 +965,4 @@ def check_aim(find_aim, min_each=2):
             raise _Wrong(f"from v0 = {_show(v0)} the ray hits the spheres {counts} times; "
                          f"each one needs at least {case.expected}")
 
-    return run_cases("find_aim", find_aim, cases, compare)
+    return run_cases("find_aim", find_aim, cases, compare, time_limit=time_limit)

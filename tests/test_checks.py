@@ -80,7 +80,6 @@ def test_check_plane_correct(right):
     (lambda p0, v0, n: (1.0, [0, 0], [0, 0, 1]), "ordinary"),        # p1 of the wrong shape
     (lambda p0, v0, n: (float("nan"), p0, v0), "ordinary"),         # NaN
     (lambda p0, v0, n: 1 / 0, "ordinary"),                          # raises
-    (lambda p0: None, "ordinary"),                                  # wrong signature
 ])
 def test_check_plane_not_yet(wrong, label):
     feedback = checks.check_plane(wrong)
@@ -103,8 +102,15 @@ def test_checks_say_not_answered_yet_for_the_stub():
 
 
 def test_check_is_not_a_function():
-    assert checks.check_plane(None).status == "not yet"
+    assert checks.check_plane(None).status == "not answered yet"  # as the docstring says
     assert checks.check_plane(3.0).status == "not yet"
+    assert "should be a function" in checks.check_plane(3.0).message
+
+
+def test_check_names_the_signature_it_expects():
+    feedback = checks.check_plane(lambda p0: None)
+    assert feedback.status == "not yet"
+    assert "hit_plane should take (p0, v0, n)" in feedback.message
 
 
 def test_check_reflect():
