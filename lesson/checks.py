@@ -194,28 +194,33 @@ def _limit(time_limit):
 def _attempt(work, seconds):
     """work() with warnings silenced, stopped after `seconds`: an _Outcome, never an exception.
 
+    Warnings from the student's code (numpy's "invalid value in sqrt") are
+    silenced: the comparison reports what came of them.
+
     >>> _attempt(lambda: 1 / 0, 1.0).error
     ZeroDivisionError('division by zero')
     >>> _attempt(lambda: time.sleep(10), 0.1).timed_out
     True
     """
-    if math.isinf(seconds):
-        return _run(work)
-    if hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread():
-        return _Alarm(seconds).run(work)
-    return _run_in_thread(work, seconds)
-
-
-def _run(work):
-    """work() with warnings silenced (the comparison reports what came of them)."""
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        try:
-            return _Outcome(value=work())
-        except _TimeUp:
-            return _Outcome(timed_out=True)
-        except BaseException as e:  # SystemExit, GeneratorExit...: feedback, the kernel lives
-            return _Outcome(error=e)
+        if math.isinf(seconds):
+            value, error, late = _call(work) + (False,)
+        elif hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread():
+            value, error, late = _Alarm(seconds).run(work)
+        else:
+            value, error, late = _run_in_thread(work, seconds)
+    if late or isinstance(error, _TimeUp):
+        return _Outcome(timed_out=True)
+    return _Outcome(value, error)
+
+
+def _call(work):
+    """(work(), None), or (None, what it raised): SystemExit, GeneratorExit... are feedback too."""
+    try:
+        return work(), None
+    except BaseException as e:
+        return None, e
 
 
 def _ours(frame):
@@ -265,8 +270,8 @@ class _Alarm:
         tracer, started = sys.gettrace(), time.monotonic()
         self.active = True
         delay, interval = signal.setitimer(signal.ITIMER_REAL, self.seconds, self.tick)
-        try:
-            outcome = _run(work)
+        try:  # nothing but this module's code and C until the tracer is put back
+            value, error = _call(work)
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
             sys.settrace(tracer)
@@ -276,21 +281,25 @@ class _Alarm:
             if delay:  # somebody else's timer was running: let it go on
                 left = delay - (time.monotonic() - started)
                 signal.setitimer(signal.ITIMER_REAL, max(left, 1e-6), interval)
-        return _Outcome(timed_out=True) if self.fired else outcome
+        return value, error, self.fired
 
 
 def _run_in_thread(work, seconds):
     """work() in a daemon thread, asked to stop (an async _TimeUp) if it runs past `seconds`."""
     box = []
-    worker = threading.Thread(target=lambda: box.append(_run(work)), daemon=True,
-                              name="lesson.checks")
+
+    def target():
+        with np.errstate(all="ignore"):  # numpy's error state is the thread's own
+            box.append(_call(work))
+
+    worker = threading.Thread(target=target, daemon=True, name="lesson.checks")
     worker.start()
     try:
         worker.join(seconds)
     finally:
         if worker.is_alive():
             _stop_thread(worker)
-    return box[0] if box else _Outcome(timed_out=True)
+    return box[0] + (False,) if box else (None, None, True)
 
 
 def _stop_thread(worker, tries=10):
@@ -305,6 +314,8 @@ def _stop_thread(worker, tries=10):
         worker.join(_Alarm.tick)
         if not worker.is_alive():
             return
+    # It sleeps in C, or swallows the exception: it runs on. (While it is asleep with the
+    # exception pending, CPython 3.11 is slow to deliver the main thread's signals.)
 
 
 def _text(make, fallback, seconds):
@@ -441,8 +452,9 @@ def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
         if k == 1 and _is_stub(code, called.error):
             return _not_answered(name)
         error = called.error
-        problem = f"your {name} raised " + _text(lambda: _raised(error), type(error).__name__,
-                                                  seconds) + f" on case {k}"
+        detail = _text(lambda: _short(str(error), 200), "", seconds)
+        problem = f"your {name} raised {type(error).__name__} on case {k}" + \
+            (f": {detail}" if detail else "")
     else:
         got = called.value
         checked = _attempt(lambda: compare(got, case), seconds)
