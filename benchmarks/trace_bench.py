@@ -17,7 +17,7 @@ from importlib.resources import files
 
 import numpy as np
 
-from lesson.scenefile import load_scene
+from lesson.tracer.scenefile import load_scene
 
 
 def best_of(repeats, fn):

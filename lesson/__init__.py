@@ -15,9 +15,9 @@ from .hit import Hit
 from .plane import intersect_plane
 from .reflection import reflect
 from .refraction import refract
-from .scene import Path, Paths, Scene
+from .tracer.scene import Path, Paths, Scene
 from .sphere import intersect_sphere
-from .surfaces import Plane, Sphere, Triangle
+from .tracer.surfaces import Plane, Sphere, Triangle
 from .triangle import intersect_triangle
 
 __all__ = [

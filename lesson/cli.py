@@ -8,7 +8,7 @@
 
 Bad input (a malformed scene file, a zero direction, an option out of range)
 is one line on stderr naming the file or the option, and exit status 2; see
-`lesson.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
+`lesson.tracer.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
 at most 100000). `--digits` is 0 to 17, `--max-bounces` 0 to 100000.
 
 The report needs mpmath; without it, it says so in one line,
@@ -64,7 +64,7 @@ def bounded_int(low, high, what):
 
 def build_parser():
     """The argument parser of `python -m lesson`."""
-    from .scenefile import MAX_BOUNCES
+    from .tracer.scenefile import MAX_BOUNCES
 
     parser = _Parser(prog="python -m lesson", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -77,7 +77,7 @@ def build_parser():
     trace.add_argument("--max-bounces", type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
                        default=None, help=f"override the scene's max_bounces (0 to {MAX_BOUNCES})")
     report = sub.add_parser("report", help="error against run time of every method")
-    from . import report as report_module
+    from .numerics import report as report_module
 
     report_module.add_arguments(report)
     return parser
@@ -107,7 +107,7 @@ def _run(argv, state):
         args = state["args"] = build_parser().parse_args(argv)
         if args.command == "trace":
             return _trace(args)
-        from . import report
+        from .numerics import report
 
         return report.run(args)
     except InputError as e:
@@ -142,7 +142,7 @@ def output():
 def _trace(args):
     import numpy as np
 
-    from .scenefile import SceneFileError, load_scene
+    from .tracer.scenefile import SceneFileError, load_scene
 
     path = _scene_path(args.scene)
     name = _display(path)
@@ -213,7 +213,7 @@ def _scene_path(scene):
 
 
 def _display(scene):
-    from .scenefile import display_name
+    from .tracer.scenefile import display_name
 
     return "<stdin>" if scene == "-" else display_name(scene)
 

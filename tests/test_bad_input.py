@@ -14,7 +14,7 @@ import pytest
 
 import lesson
 from lesson import cli
-from lesson.scenefile import SceneFileError, load_scene
+from lesson.tracer.scenefile import SceneFileError, load_scene
 
 NAN, INF = float("nan"), float("inf")
 

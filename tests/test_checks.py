@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import lesson
-from lesson import checks
+from lesson.course import checks
 from lesson.refraction import snell
-from lesson.widgets import search_aim
+from lesson.course.widgets import search_aim
 
 ROOT = Path(__file__).resolve().parent.parent
 

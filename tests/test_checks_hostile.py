@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import lesson
-from lesson import checks
+from lesson.course import checks
 
 LIMIT = 0.3  # seconds: short, so the suite stays fast
 
@@ -296,7 +296,7 @@ def snell_dir(v0, n, eta):
 
 
 def aim(scene, p0):
-    from lesson.widgets import search_aim
+    from lesson.course.widgets import search_aim
     return np.array([*search_aim(scene, p0)[:2], -1.0])
 
 
@@ -368,8 +368,8 @@ def test_a_huge_list_as_bounces_is_read_only_as_far_as_needed():
 
 
 def test_bounces_accept_tuples_and_integer_arrays():
-    from lesson.scene import Scene
-    from lesson.surfaces import Triangle
+    from lesson.tracer.scene import Scene
+    from lesson.tracer.surfaces import Triangle
 
     def right(triangles, p0, v0):
         path = Scene([Triangle(*q) for q in triangles]).trace(p0, v0)
@@ -481,7 +481,7 @@ def test_an_endless_loop_in_a_jupyter_kernel():
     root = Path(checks.__file__).resolve().parent.parent
     nb = nbformat.v4.new_notebook(cells=[
         nbformat.v4.new_code_cell(f"import sys; sys.path.insert(0, {str(root)!r})\n"
-                                  "from lesson import checks\n"
+                                  "from lesson.course import checks\n"
                                   "def reflect_dir(v0, n):\n"
                                   "    while True:\n"
                                   "        try:\n"

@@ -18,8 +18,12 @@ from pathlib import Path
 
 import pytest
 
-from lesson import cli, report, scenefile
-from lesson.scenefile import MAX_BOUNCES, MAX_BYTES, SceneFileError, load_scene
+from lesson import cli
+
+from lesson.numerics import report
+
+from lesson.tracer import scenefile
+from lesson.tracer.scenefile import MAX_BOUNCES, MAX_BYTES, SceneFileError, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -535,7 +539,7 @@ def test_overflowing_trace_is_an_error_not_bad_json():
 # === A bug is one line that says so === #
 
 def test_an_internal_error_is_one_line_that_says_bug(monkeypatch):
-    from lesson.scene import Scene
+    from lesson.tracer.scene import Scene
 
     def broken(self, *a, **kw):
         raise ZeroDivisionError("oops")

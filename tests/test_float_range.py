@@ -4,7 +4,7 @@ Squares of coordinates overflow from ~1e154 (1e19 in float32) and underflow
 below ~1e-154, and the triangle's determinants are cubes; the kernels work in
 a frame scaled by a power of two (`lesson._vec`). Every case here is built at
 scale 2**k times a fixed problem, so the exact answer is known (from
-`lesson.reference`, or 2**k times the k = 0 answer), and compared to a few
+`lesson.numerics.reference`, or 2**k times the k = 0 answer), and compared to a few
 units in the last place. Finiteness is asserted first: assert_allclose would
 take NaN == NaN for a match.
 """
@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import lesson
-from lesson import _validate, reference, sphere, triangle
+from lesson import _validate, sphere, triangle
+from lesson.numerics import reference
 from lesson.plane import plane_t
 
 # 2**k spans 1e-298 ... 1e298 in float64, 1e-36 ... 1e36 in float32.

@@ -41,7 +41,7 @@ def test_using_the_runtime_api_stays_light():
         "s.trace((0.2, 0, -3), (0, 0.1, 1)); s.trace_many([(0.2, 0, -3)] * 4, (0, 0.1, 1))\n"
         "lesson.fresnel(0.5, 1, 1.5); lesson.schlick(0.5, 1, 1.5)\n"
         "lesson.refract((1, -1, 0), (0, 1, 0), 1, 1.5)\n"
-        "import lesson.scenefile, lesson.cli")
+        "import lesson.tracer.scenefile, lesson.cli")
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from lesson import student
+from lesson.course import student
 
 ROOT = Path(__file__).resolve().parent.parent
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
@@ -64,7 +64,7 @@ def test_the_six_notebooks_exist_in_both_versions():
 def test_student_notebooks_are_generated_from_the_solutions():
     # Regenerate in memory and compare with the committed files.
     assert student.differences() == [], (
-        "notebooks/ is out of date: run `python -m lesson.student`")
+        "notebooks/ is out of date: run `python -m lesson.course.student`")
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from lesson import catalogue, report
+from lesson.numerics import catalogue, report
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_conditioning_limit_of_a_tangent_ray_is_large():
 
 
 def test_import_lesson_loads_no_mpmath_sympy_or_matplotlib():
-    code = ("import sys, lesson, lesson.report, lesson.reference, lesson.catalogue; "
+    code = ("import sys, lesson, lesson.numerics.report, lesson.numerics.reference, lesson.numerics.catalogue; "
             "print(sorted(m for m in ('mpmath', 'sympy', 'matplotlib') if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.stdout.strip() == "[]", proc.stderr

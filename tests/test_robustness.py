@@ -1,4 +1,4 @@
-"""The stiff and extreme cases of lesson.catalogue, against exact references.
+"""The stiff and extreme cases of lesson.numerics.catalogue, against exact references.
 
 The default methods must get every case right to within its conditioning
 limit (what moving the inputs by one rounding unit does to the exact answer);
@@ -9,9 +9,11 @@ demonstrated rather than hidden.
 import numpy as np
 import pytest
 
-from lesson import Plane, Scene, Sphere, Triangle, catalogue, reference, report
+from lesson import Plane, Scene, Sphere, Triangle
+
+from lesson.numerics import catalogue, reference, report
 from lesson import plane, refraction, sphere, triangle
-from lesson.scene import SPAWN
+from lesson.tracer.scene import SPAWN
 
 CASES = catalogue.all_cases()
 DTYPES = (np.float64, np.float32)

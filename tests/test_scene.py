@@ -15,7 +15,7 @@ import pytest
 
 import lesson
 from lesson import refraction, sphere
-from lesson.scenefile import load_scene
+from lesson.tracer.scenefile import load_scene
 
 EPS = np.finfo(float).eps
 
@@ -331,7 +331,7 @@ def test_inside_mirror_sphere_far_away(far, spawn):
     assert chords.min() > 1.0
     # Each chord of a ray inside a sphere is as long as the first, up to what
     # the spawn rule may move the ray at each bounce: some 100 rounding units
-    # of the coordinates (see lesson.scene), so 2 k of those after k chords.
+    # of the coordinates (see lesson.tracer.scene), so 2 k of those after k chords.
     k = np.arange(1, len(chords) + 1)
     drift = np.abs(chords - chords[0])
     assert np.all(drift <= 1e-12 * r + 2 * k * 128 * EPS * max(far, r)), drift.max()

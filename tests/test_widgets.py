@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import lesson
-from lesson import widgets
+from lesson.course import widgets
 
 NUMBER = r"-?\d+\.\d{4}"
 VECTOR = rf"\({NUMBER}(, {NUMBER})+\)"
@@ -168,7 +168,7 @@ def test_search_aim_finds_an_aim_that_hits_every_sphere_often():
     assert round(x, 4) == x and round(y, 4) == y  # on the sliders' grid
 
 
-# === The documentation at the top of lesson/widgets.py matches the sliders === #
+# === The documentation at the top of lesson/course/widgets.py matches the sliders === #
 
 def test_module_docstring_documents_every_slider():
     doc = widgets.__doc__
@@ -265,7 +265,7 @@ def test_panel_in_a_kernel_draws_into_its_output_and_follows_the_slider():
     from nbformat.v4 import new_code_cell, new_notebook
 
     nb = new_notebook(cells=[
-        new_code_cell("%matplotlib inline\nfrom lesson import widgets\n"
+        new_code_cell("%matplotlib inline\nfrom lesson.course import widgets\n"
                       "panel = widgets.glass_panel()\npanel"),
         new_code_cell("panel.set(index=1.8, impact=0.95)\n"
                       "print(widgets.html_text(panel.readout.value))")])

@@ -2,9 +2,9 @@
 
 For each panel notebook: run it, move one slider with the keyboard and drag
 one with the mouse, and check after each move that the picture was redrawn
-and that the numbers under it are what `lesson.widgets` computes for the new
+and that the numbers under it are what `lesson.course.widgets` computes for the new
 slider values. The sliders (description, default, range, step) and the
-readout function come from `lesson.widgets.PANELS`, the same table the panels
+readout function come from `lesson.course.widgets.PANELS`, the same table the panels
 are built from; the test checks the rendered sliders against it.
 
 JupyterLab opens the student copies in notebooks/ (whose unanswered stubs
@@ -29,7 +29,7 @@ COURSE = [
 
 
 def _spec(panel):
-    from lesson.widgets import PANELS
+    from lesson.course.widgets import PANELS
 
     specs, readout, _ = PANELS[panel]
     sliders = [Slider(description, keyword, default, lo, hi, step)
@@ -46,7 +46,7 @@ def _notebook(folder, name):
 
 def _search(panel, values, timeout_s=30):
     """Notebook 06's search button: the aim sliders move to `search_aim`'s answer."""
-    from lesson.widgets import search_aim, spheres_readout, spheres_scene
+    from lesson.course.widgets import search_aim, spheres_readout, spheres_scene
 
     scene, p0, _, _ = spheres_scene()
     x, y, _ = search_aim(scene, p0, max_bounces=values["max_bounces"])

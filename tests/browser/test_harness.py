@@ -1,8 +1,8 @@
 """The browser harness on notebooks written here, not the course's: a panel, a stuck cell.
 
-The panel notebook is built like the course's panels (see lesson/widgets.py:
+The panel notebook is built like the course's panels (see lesson/course/widgets.py:
 sliders with a description, an Output with an inline matplotlib figure, an
-HTML readout with class `lesson-readout`) around `lesson.widgets.plane_readout`,
+HTML readout with class `lesson-readout`) around `lesson.course.widgets.plane_readout`,
 so the harness is proven on a known panel whatever the course notebooks hold.
 The stuck notebook shows that the Voila app gives up on a cell after the
 timeout set in voila.json instead of leaving a student waiting forever.
@@ -20,7 +20,7 @@ PANEL_CODE = [
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 from IPython.display import display
-from lesson.widgets import plane_rays, plane_readout""",
+from lesson.course.widgets import plane_rays, plane_readout""",
     """sliders = {
     "p0_z": widgets.FloatSlider(description="p0 z", value=2.0, min=0.5, max=4.0, step=0.1),
     "angle": widgets.FloatSlider(description="angle", value=45.0, min=-80.0, max=80.0, step=1.0),
@@ -55,7 +55,7 @@ SLIDERS = [Slider("p0 z", "p0_z", 2.0, 0.5, 4.0, 0.1), Slider("angle", "angle", 
 
 
 def _readout(**values):
-    from lesson.widgets import plane_readout
+    from lesson.course.widgets import plane_readout
 
     return plane_readout(tilt=0.0, **values)
 

@@ -5,7 +5,7 @@ Three lists:
 CASES  one ray against one surface (or one refraction), each a `Case`:
        what it is, why it is hard, and its exact answer, with the float64
        inputs of the kernel. The exact answer stated here in words is
-       checked against `lesson.reference` (exact rationals / mpmath, from the
+       checked against `lesson.numerics.reference` (exact rationals / mpmath, from the
        binary values of the inputs) by the tests.
 SEAMS  meshes whose triangles share edges or a vertex (coplanar and folded),
        with rays aimed at the shared edge or vertex: every ray must hit one
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .surfaces import Plane, Sphere, Triangle
+from ..tracer.surfaces import Plane, Sphere, Triangle
 
 CRITICAL = float(np.arcsin(1 / 1.5))  # glass (1.5) to air
 

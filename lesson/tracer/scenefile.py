@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import InputError
+from .._validate import InputError
 from .scene import Scene
 from .surfaces import Plane, Sphere, Triangle
 
@@ -150,7 +150,7 @@ def _limited(read, name):
         size += len(chunk)
     if size > MAX_BYTES:
         raise SceneFileError(f"{name}: larger than {MAX_BYTES // 2**20} MiB, the limit for a "
-                             "scene file (lesson.scenefile.MAX_BYTES)")
+                             "scene file (lesson.tracer.scenefile.MAX_BYTES)")
     return b"".join(chunks)
 
 

@@ -1,9 +1,9 @@
 """`python -m lesson report`: every method on every stiff case, error against run time.
 
-For each case of `lesson.catalogue`, each method and each dtype (float64,
+For each case of `lesson.numerics.catalogue`, each method and each dtype (float64,
 float32) the report measures
 
-  err t     |t - t*| / |t*|, t* the exact root from `lesson.reference`
+  err t     |t - t*| / |t*|, t* the exact root from `lesson.numerics.reference`
   err p     |p1 - p1*| / |p1*| for the hit point
   err v     |v1 - v1*| for the unit direction leaving the surface
   decision  whether hit/miss (or refraction/total internal reflection) is right
@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _validate, catalogue, plane, reference, refraction, sphere, triangle
-from .scene import SPAWN, Scene
+from .. import _validate, plane, refraction, sphere, triangle
+from . import catalogue, reference
+from ..tracer.scene import SPAWN, Scene
 
 KINDS = {"sphere": sphere.METHODS, "triangle": triangle.METHODS, "plane": plane.METHODS,
          "refraction": refraction.METHODS}
@@ -124,7 +125,7 @@ def measure(case, method, dtype, ref=None, cond=None):
 
 def conditioning(case, dtype):
     """({"t": limit, "direction": limit}, flips) of `case` in `dtype` (see
-    `lesson.reference.condition`)."""
+    `lesson.numerics.reference.condition`)."""
     value = ("direction",) if case.kind == "refraction" else ("t", "direction")
     return reference.condition(_SOLVERS[case.kind], case.cast(dtype), dtype, value)
 
@@ -340,7 +341,7 @@ def run(args):
             raise _validate.InputError(NEEDS_MPMATH) from None
         raise
     text = render(results)
-    from .cli import output
+    from ..cli import output
 
     with output() as stdout:
         if stdout is not None:

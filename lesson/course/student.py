@@ -1,4 +1,4 @@
-"""Make the student notebooks from the solution notebooks: `python -m lesson.student`.
+"""Make the student notebooks from the solution notebooks: `python -m lesson.course.student`.
 
 `solutions/` is the only copy edited by hand. In its code cells, a solution
 region is marked by two comment lines (as nbgrader does):
@@ -15,9 +15,9 @@ A markdown cell tagged `solution` becomes "*Your answer here.*". Outputs,
 execution counts and stored widget state are removed; the self-check cells
 stay, and answer "not answered yet" until the student has written the code.
 
-    python -m lesson.student                 # solutions/ -> notebooks/
-    python -m lesson.student --check         # exit 1 if notebooks/ is out of date
-    python -m lesson.student --execute       # first run solutions/ and store outputs
+    python -m lesson.course.student                 # solutions/ -> notebooks/
+    python -m lesson.course.student --check         # exit 1 if notebooks/ is out of date
+    python -m lesson.course.student --execute       # first run solutions/ and store outputs
 
 The notebooks are plain JSON, written as nbformat writes them (sorted keys,
 one-space indent), so this needs no Jupyter package; `--execute` needs nbclient
@@ -36,7 +36,7 @@ BEGIN = re.compile(r"^(?P<indent>[ \t]*)# BEGIN SOLUTION(?::\s*(?P<stub>.*\S))?\
 END = re.compile(r"^[ \t]*# END SOLUTION\s*$")
 STUB = 'raise NotImplementedError("your code here")'
 MARKDOWN_STUB = "*Your answer here.*"
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the checkout: lesson/course/student.py
 
 
 class MarkerError(ValueError):
@@ -144,7 +144,7 @@ def execute(path, timeout=120):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m lesson.student",
+    parser = argparse.ArgumentParser(prog="python -m lesson.course.student",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--solutions", type=Path, default=ROOT / "solutions")
     parser.add_argument("--notebooks", type=Path, default=ROOT / "notebooks")

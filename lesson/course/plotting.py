@@ -127,7 +127,7 @@ def draw_normal(ax, point, normal, length=0.7):
 
 def plane_figure(p0, v0, n, half=3.0):
     """Exercise 1: the plane through the origin, the ray and its reflection."""
-    from .plane import intersect_plane
+    from ..plane import intersect_plane
 
     fig, ax = new_figure()
     hit = intersect_plane(p0, v0, n)
@@ -146,7 +146,7 @@ def plane_figure(p0, v0, n, half=3.0):
 
 def sphere_figure(p0, v0, r=1.0, center=(0, 0, 0), method="robust"):
     """Exercise 2: the sphere, the ray, the normal at the hit and the reflection."""
-    from .sphere import intersect_sphere
+    from ..sphere import intersect_sphere
 
     fig, ax = new_figure()
     keep = [draw_sphere(ax, center, r, "tab:purple", 0.3)]
@@ -165,7 +165,7 @@ def sphere_figure(p0, v0, r=1.0, center=(0, 0, 0), method="robust"):
 
 def triangle_figure(p0, v0, q1, q2, q3, method="watertight"):
     """Exercise 3: the triangle, the ray and, if it hits, the normal and the reflection."""
-    from .triangle import intersect_triangle
+    from ..triangle import intersect_triangle
 
     fig, ax = new_figure()
     keep = [draw_triangle(ax, q1, q2, q3)]
@@ -221,7 +221,7 @@ def _inside_glass(objects, p0, points):
 
 def fresnel_axes(ax, n1, n2, cos_mark=None):
     """Exact Fresnel reflectance and Schlick's approximation against cos_i, and their difference."""
-    from .reflectance import fresnel, schlick
+    from ..reflectance import fresnel, schlick
 
     cos_i = np.linspace(0, 1, 401)
     exact, approx = fresnel(cos_i, n1, n2), schlick(cos_i, n1, n2)
@@ -254,7 +254,7 @@ def glass_figure(index, impact):
     p0, v0 = glass_rays(impact)
     fig = Figure(figsize=(10, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    from .surfaces import Sphere
+    from ..tracer.surfaces import Sphere
 
     objects = [Sphere([0, 0, 0], 1, glass=index)]
     v_last = path.directions[-1] if len(path) else v0
@@ -270,7 +270,7 @@ def glass_figure(index, impact):
 
 def triangles_figure(bounce=4):
     """Exercise 4: both triangles and the ray's path up to bounce `bounce`."""
-    from .surfaces import Triangle
+    from ..tracer.surfaces import Triangle
     from .widgets import TRIANGLES, triangles_path
 
     path = triangles_path()
@@ -297,16 +297,16 @@ def _err(x):
 
 
 def catalogue_table(kind):
-    """Each stiff case of `lesson.catalogue` of one kind, and every method's error on it.
+    """Each stiff case of `lesson.numerics.catalogue` of one kind, and every method's error on it.
 
-    The error is `lesson.report.measure`'s relative error of t (of the
+    The error is `lesson.numerics.report.measure`'s relative error of t (of the
     direction v1 for refraction) in float64 against the exact answer; "wrong"
     marks a wrong hit/miss (refract/TIR) decision, "-" a case without a hit.
 
     >>> print(catalogue_table("plane").splitlines()[0])
     case                    textbook    difference   what
     """
-    from . import catalogue, report
+    from ..numerics import catalogue, report
 
     methods = report.KINDS[kind]
     key = "err_v" if kind == "refraction" else "err_t"
@@ -321,9 +321,10 @@ def catalogue_table(kind):
 
 
 def seams_table(rays=2000):
-    """Rays (of `rays`) aimed at each shared edge or vertex of `lesson.catalogue.SEAMS`
+    """Rays (of `rays`) aimed at each shared edge or vertex of `lesson.numerics.catalogue.SEAMS`
     that pass between the triangles, per triangle method."""
-    from . import catalogue, report, triangle
+    from ..numerics import catalogue, report
+    from .. import triangle
 
     rows = [f"{'seam':<18}  " + "".join(f"{m:<17}" for m in triangle.METHODS) + "what"]
     for seam in catalogue.SEAMS:
@@ -333,9 +334,9 @@ def seams_table(rays=2000):
 
 
 def paths_table(names):
-    """Whether each spawn rule keeps the long paths `names` of `lesson.catalogue` right."""
-    from . import catalogue, report
-    from .scene import SPAWN
+    """Whether each spawn rule keeps the long paths `names` of `lesson.numerics.catalogue` right."""
+    from ..numerics import catalogue, report
+    from ..tracer.scene import SPAWN
 
     rows = []
     for case in (c for c in catalogue.paths(quick=True) if c.name in names):

@@ -2,7 +2,7 @@
 
 Every panel is a thin shell around pure functions. A `*_readout(...)` function
 turns the slider values into the text shown under the picture, a
-`lesson.plotting` function draws the picture, and the panel's callback only
+`lesson.course.plotting` function draws the picture, and the panel's callback only
 reads the sliders, calls both and puts the results on the page. The tests call
 the pure functions with values other than the defaults; a browser test can
 compute the numbers it expects to see from the same functions.
@@ -124,7 +124,7 @@ from importlib.resources import files
 
 import numpy as np
 
-from .hit import fmt, fmt_number
+from ..hit import fmt, fmt_number
 
 # === Pure functions: slider values in, readout text out === #
 
@@ -157,7 +157,7 @@ def plane_readout(p0_z, angle, tilt):
     v1 = (0.7071, 0.0000, 0.7071)
     v0 . n = -0.7071
     """
-    from .plane import intersect_plane
+    from ..plane import intersect_plane
 
     p0, v0, n = plane_rays(p0_z, angle, tilt)
     hit = intersect_plane(p0, v0, n)
@@ -183,7 +183,7 @@ def sphere_readout(offset, p0_z):
     n = (0.5000, 0.0000, -0.8660)
     v1 = (0.8660, 0.0000, -0.5000)
     """
-    from .sphere import intersect_sphere
+    from ..sphere import intersect_sphere
 
     p0, v0 = sphere_rays(offset, p0_z)
     start = "inside" if p0 @ p0 < 1 else "outside"
@@ -211,7 +211,7 @@ def triangle_readout(p0_x, p0_y):
     v1 = (-0.7721, -0.5147, 0.3727)
     (t2, t3) = (0.0000, 0.0000)
     """
-    from .triangle import intersect_triangle
+    from ..triangle import intersect_triangle
 
     hit = intersect_triangle(*triangle_rays(p0_x, p0_y), *TRIANGLE)
     if hit is None:
@@ -227,8 +227,8 @@ TRIANGLES_P0, TRIANGLES_V0 = (1, 0, -2), (1, 1, 5)
 
 def triangles_path():
     """Exercise 4's path: `lesson.Scene.trace` of its ray among its two triangles."""
-    from .scene import Scene
-    from .surfaces import Triangle
+    from ..tracer.scene import Scene
+    from ..tracer.surfaces import Triangle
 
     return Scene([Triangle(*q) for q in TRIANGLES]).trace(TRIANGLES_P0, TRIANGLES_V0)
 
@@ -259,8 +259,8 @@ def glass_rays(impact):
 
 def glass_path(index, impact):
     """The glass panel's ray through a unit glass sphere of the given index (<= 2 events)."""
-    from .scene import Scene
-    from .surfaces import Sphere
+    from ..tracer.scene import Scene
+    from ..tracer.surfaces import Sphere
 
     return Scene([Sphere([0, 0, 0], 1, glass=index)]).trace(*glass_rays(impact), max_bounces=2)
 
@@ -279,7 +279,7 @@ def glass_readout(index, impact):
     R fresnel = 0.0415
     R schlick = 0.0400
     """
-    from .reflectance import fresnel, schlick
+    from ..reflectance import fresnel, schlick
 
     p0, v0 = glass_rays(impact)
     path = glass_path(index, impact)
@@ -297,7 +297,7 @@ def glass_readout(index, impact):
 
 def spheres_scene():
     """Exercise 6's scene file, shipped as examples/exercise6.json: (scene, p0, v0, max_bounces)."""
-    from .scenefile import load_scene
+    from ..tracer.scenefile import load_scene
 
     return load_scene(files("lesson") / "examples" / "exercise6.json")
 
@@ -344,7 +344,7 @@ def search_aim(scene, p0, span=0.4, max_bounces=30, coarse=121, fine=41):
     >>> min(counts) >= 2
     True
     """
-    from .scene import Scene  # noqa: F401  (scene is one already; kept for the doctest)
+    from ..tracer.scene import Scene  # noqa: F401  (scene is one already; kept for the doctest)
 
     p0 = np.asarray(p0, dtype=float)
     n = len(scene.objects)

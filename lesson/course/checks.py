@@ -292,7 +292,7 @@ def _run_in_thread(work, seconds):
         with np.errstate(all="ignore"):  # numpy's error state is the thread's own
             box.append(_call(work))
 
-    worker = threading.Thread(target=target, daemon=True, name="lesson.checks")
+    worker = threading.Thread(target=target, daemon=True, name="lesson.course.checks")
     worker.start()
     try:
         worker.join(seconds)
@@ -499,7 +499,7 @@ def _reals(x, what, size):
     array([1., 2., 3.])
     >>> _reals(np.array([1, 0, 0]) + 0j, "v1", 3)
     Traceback (most recent call last):
-    lesson.checks._Wrong: v1 should be real numbers, not complex: got ((1+0j), 0j, 0j)
+    lesson.course.checks._Wrong: v1 should be real numbers, not complex: got ((1+0j), 0j, 0j)
     """
     numbers = "a number" if size == 1 else f"{size} numbers"
     if isinstance(x, (str, bytes, bytearray, Mapping, Set, Iterator)):
@@ -586,7 +586,7 @@ def _unit(v):
 
 def plane_cases():
     """Rays and planes through the origin (v0 and n of unit length), with lesson's answers."""
-    from .plane import intersect_plane
+    from ..plane import intersect_plane
 
     raw = [
         ("ordinary", (0, 0, 2), (1, 0, -1), (0, 0, 1),
@@ -629,7 +629,7 @@ def check_plane(hit_plane, *, time_limit=None):
 
 def check_reflect(reflect_dir, *, time_limit=None):
     """Check `reflect_dir(v0, n)` -> v1, the mirror image of v0 in the plane with unit normal n."""
-    from .reflection import reflect
+    from ..reflection import reflect
 
     raw = [("ordinary", (1, 0, -1), (0, 0, 1), False,
             "split v0 into (v0 . n) n along the normal and the rest; flip only the first."),
@@ -657,7 +657,7 @@ def check_reflect(reflect_dir, *, time_limit=None):
 
 def sphere_cases():
     """Rays and spheres about the origin, with lesson's (robust) answers."""
-    from .sphere import intersect_sphere
+    from ..sphere import intersect_sphere
 
     raw = [
         ("ordinary", (0, 0, -5), (0, 0, 1), 1.0, False,
@@ -689,7 +689,7 @@ def sphere_cases():
         extra = {}
         if label == "tangent":
             # lesson calls a tangent ray a miss; a grazing hit is also right.
-            from .hit import make_hit
+            from ..hit import make_hit
 
             want = make_hit(args["p0"], args["v0"], 3.0, np.array([1.0, 0, 0]))
             extra = {"miss_ok": True, "atol": 1e-6}
@@ -715,7 +715,7 @@ def check_sphere(hit_sphere, *, time_limit=None):
 
 def triangle_cases():
     """Rays and triangles, with lesson's (watertight) answers."""
-    from .triangle import intersect_triangle
+    from ..triangle import intersect_triangle
 
     unit_tri = ((0, 0, 0), (1, 0, 0), (0, 1, 0))
     tiny = tuple(tuple(1e-4 * np.array(q)) for q in unit_tri)
@@ -768,8 +768,8 @@ def check_triangle(hit_triangle, *, time_limit=None):
 
 def bounce_cases():
     """Scenes of mirror triangles, with the order lesson.Scene finds them hit (from 1)."""
-    from .scene import Scene
-    from .surfaces import Triangle
+    from ..tracer.scene import Scene
+    from ..tracer.surfaces import Triangle
 
     ex4 = [((1, 0, 0), (5, 2, 3), (3, 5, 3)), ((2, 1, 0), (7, 1, 2), (5, 5, 3))]
     floor_ceiling = [((-1, -1, 0), (20, -1, 0), (-1, 20, 0)),
@@ -808,7 +808,7 @@ def _triangle_numbers(got, n):
     [1, 2, 1]
     >>> _triangle_numbers(iter([1, 2]), 2)
     Traceback (most recent call last):
-    lesson.checks._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
+    lesson.course.checks._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
     """
     if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
         raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
@@ -857,7 +857,7 @@ def check_bounces(bounce_sequence, *, time_limit=None):
 
 def refraction_cases():
     """Unit v0, unit n facing the ray (v0 . n < 0) and eta = n1 / n2, with lesson's answers."""
-    from .refraction import snell
+    from ..refraction import snell
 
     raw = [
         ("straight in", (0, 0, -1), (0, 0, 1), 1 / 1.5, False,
@@ -910,7 +910,7 @@ def check_schlick(schlick_R, *, time_limit=None):
     >>> check_schlick(lesson.schlick).status
     'correct'
     """
-    from .reflectance import schlick
+    from ..reflectance import schlick
 
     raw = [("straight in", 1.0, 1.0, 1.5, False, "at cos_i = 1 Schlick gives R0 exactly."),
            ("oblique", 0.5, 1.0, 1.5, False, "R = R0 + (1 - R0)(1 - cos)^5."),
@@ -935,8 +935,8 @@ def check_schlick(schlick_R, *, time_limit=None):
 
 def aim_scenes():
     """(label, scene, p0, hint, hard) for the aim search: exercise 6's spheres and two more."""
-    from .scene import Scene
-    from .surfaces import Sphere
+    from ..tracer.scene import Scene
+    from ..tracer.surfaces import Sphere
     from .widgets import spheres_scene
 
     ex6, p0, _, _ = spheres_scene()
@@ -957,7 +957,7 @@ def check_aim(find_aim, min_each=2, *, time_limit=None):
     """Check `find_aim(scene, p0)` -> a direction v0 off which the ray hits every sphere
     at least `min_each` times (traced by lesson.Scene, up to 100 bounces).
 
-    >>> from lesson.widgets import search_aim
+    >>> from lesson.course.widgets import search_aim
     >>> check_aim(lambda scene, p0: (*search_aim(scene, p0)[:2], -1.0)).status
     'correct'
     """

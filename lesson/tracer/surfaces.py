@@ -9,7 +9,7 @@ default; a sphere made with `glass=1.5` refracts instead (index 1.5 inside,
 
 import numpy as np
 
-from . import _validate, plane, sphere, triangle
+from .. import _validate, plane, sphere, triangle
 
 
 class Plane:

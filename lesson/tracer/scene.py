@@ -45,16 +45,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validate, plane, refraction, sphere, triangle
-from ._vec import dot, unit
-from .hit import fmt
-from .reflection import reflect_unit
+from .. import _validate, plane, refraction, sphere, triangle
+from .._vec import dot, unit
+from ..hit import fmt
+from ..reflection import reflect_unit
 
 EVENTS = ("reflect", "refract", "tir")
 SPAWN = ("exclude", "offset", "t_min")
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
-# (lesson.report, corner cube aimed at its seams): 2 loses rays, 4 and up
+# (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
 # return every one. A bounce from one surface to another moves the path
 # sideways by up to delta, so a larger value costs accuracy over long paths;
 # 16 keeps a factor 8 margin.
