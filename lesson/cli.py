@@ -29,6 +29,7 @@ import os
 import re
 import sys
 from importlib.resources import files
+from pathlib import Path
 
 from ._validate import InputError
 
@@ -77,9 +78,7 @@ def build_parser():
     trace.add_argument("--max-bounces", type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
                        default=None, help=f"override the scene's max_bounces (0 to {MAX_BOUNCES})")
     report = sub.add_parser("report", help="error against run time of every method")
-    from .numerics import report as report_module
-
-    report_module.add_arguments(report)
+    report_arguments(report)
     return parser
 
 
@@ -107,9 +106,7 @@ def _run(argv, state):
         args = state["args"] = build_parser().parse_args(argv)
         if args.command == "trace":
             return _trace(args)
-        from .numerics import report
-
-        return report.run(args)
+        return run_report(args)
     except InputError as e:
         _say(f"error: {e}")
         return 2
@@ -244,3 +241,147 @@ def _quiet_stdout():
         os.close(devnull)
     except (OSError, ValueError, AttributeError):
         pass
+
+
+# === python -m lesson report: its options, --out and the files it writes === #
+
+MIN_RAYS = 100          # --rays: fewer is no timing (and 1-9 left `solve` with zero rays)
+MAX_RAYS = 10_000_000   # --rays: more does not fit in memory (1e6 rays: ~0.5 GB at the peak)
+OUTPUTS = ("report.md", "results.json", "error_vs_time.png")
+NEEDS_MPMATH = 'the report needs mpmath: pip install "lesson[report]"'
+
+
+def _rays(text):
+    """--rays: an integer from MIN_RAYS to MAX_RAYS (an argparse type)."""
+    try:
+        value = int(text) if len(text) <= 40 else None
+    except ValueError:
+        value = None
+    if value is None or not MIN_RAYS <= value <= MAX_RAYS:
+        raise argparse.ArgumentTypeError(
+            f"rays must be an integer from {MIN_RAYS} to {MAX_RAYS}, got {text[:40]!r}")
+    return value
+
+
+def report_arguments(parser):
+    """The options of `python -m lesson report`."""
+    parser.add_argument("--quick", action="store_true",
+                        help="a small version (a few seconds): 1e4 rays for timing, "
+                             "fewer seam and corner-cube rays")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="also write DIR/report.md, DIR/results.json, DIR/error_vs_time.png "
+                             "(the plot needs matplotlib; without it, it is skipped with a note)")
+    parser.add_argument("--rays", type=_rays, default=None,
+                        help=f"rays per vectorised timing, {MIN_RAYS} to {MAX_RAYS:.0e} "
+                             "(default 1e6, 1e4 with --quick)")
+
+
+def _have(module):
+    """Whether `module` can be imported (importlib.util.find_spec, looked up at call
+    time; a finder that refuses it counts as absent)."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def check_out(out):
+    """--out DIR, checked before the run: DIR is created if need be and must
+    take new files; raises InputError (one line) if not."""
+    if out == "":
+        raise InputError("--out: an empty directory name")
+    path = Path(out)
+    shown = repr(out)[1:-1] if not out.isprintable() else out
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {shown}: exists and is not a directory")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise InputError(f"--out {shown}: {parent} is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(
+            f"--out {shown}: cannot create the directory ({e.strerror or e})") from None
+    except ValueError as e:
+        raise InputError(f"--out {shown}: {e}") from None
+    for name in OUTPUTS:
+        target = path / name
+        if target.exists() and not target.is_file():
+            raise InputError(f"--out {shown}: {target} exists and is not a file")
+        if target.exists() and not os.access(target, os.W_OK):
+            raise InputError(f"--out {shown}: {target} is not writable")
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=path, prefix=".lesson-report-"):
+            pass
+    except OSError as e:
+        raise InputError(
+            f"--out {shown}: cannot write there ({e.strerror or e})") from None
+    return path
+
+
+def run_report(args):
+    """Run the report with the parsed `args`; prints the table, returns 0.
+
+    Checked before anything is measured: mpmath is installed (else InputError
+    `the report needs mpmath: pip install "lesson[report]"`), and --out.
+    """
+    if not _have("mpmath"):
+        raise InputError(NEEDS_MPMATH)
+    out = check_out(args.out) if args.out is not None else None
+    plot_it = out is not None and _have("matplotlib")
+    from .numerics import report
+
+    try:
+        results = report.build(quick=args.quick, rays=args.rays, progress=sys.stderr)
+    except ImportError as e:
+        if getattr(e, "name", None) == "mpmath":
+            raise InputError(NEEDS_MPMATH) from None
+        raise
+    text = report.render(results)
+    with output() as stdout:
+        if stdout is not None:
+            stdout.write(text + "\n")
+    if out is not None:
+        try:
+            (out / "report.md").write_text(text + "\n", encoding="utf-8")
+            (out / "results.json").write_text(
+                json.dumps(_strict(results), indent=1, default=_json, allow_nan=False) + "\n",
+                encoding="utf-8")
+            written = [out / "report.md", out / "results.json"]
+            if plot_it:
+                report.plot(results, out / "error_vs_time.png")
+                written.append(out / "error_vs_time.png")
+        except OSError as e:
+            raise InputError(
+                f"--out {out}: cannot write ({e.strerror or e})") from None
+        print(f"wrote {', '.join(map(str, written))}", file=sys.stderr)
+        if not plot_it:
+            print('note: error_vs_time.png skipped, it needs matplotlib: '
+                  'pip install "lesson[plot]"', file=sys.stderr)
+    return 0
+
+
+def _strict(x):
+    """`x` for strict JSON: a NaN or an infinity becomes the string "nan", "inf" or
+    "-inf" (float() reads them back), never the NaN / Infinity tokens."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {k: _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+        return str(float(x))
+    return x
+
+
+def _json(x):
+    import numpy as np
+
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    raise TypeError(type(x))

@@ -645,8 +645,8 @@ def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
                                                         "cond": [float("inf"), -float("inf")]})
     monkeypatch.setattr(report, "render", lambda results: "# the report")
     monkeypatch.setattr(report, "plot", lambda *a: pytest.fail("plotted without matplotlib"))
-    real = report._have
-    monkeypatch.setattr(report, "_have", lambda m: False if m == "matplotlib" else real(m))
+    real = cli._have
+    monkeypatch.setattr(cli, "_have", lambda m: False if m == "matplotlib" else real(m))
     status, err = report_main("--out", tmp_path / "out")
     assert status == 0
     assert (tmp_path / "out" / "report.md").read_text() == "# the report\n"
@@ -659,7 +659,7 @@ def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
 
 def test_readme_and_docstring_say_the_same_about_mpmath():
     line = 'error: the report needs mpmath: pip install "lesson[report]"'
-    assert line == "error: " + report.NEEDS_MPMATH
+    assert line == "error: " + cli.NEEDS_MPMATH
     assert line in cli.__doc__
     assert line in (ROOT / "README.md").read_text()
     assert 'report = ["mpmath' in (ROOT / "pyproject.toml").read_text()
