@@ -45,12 +45,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validate, plane, refraction, sphere, triangle
-from .._vec import dot, unit
+from .. import _validate, refraction
+from .._vec import dot
 from ..hit import fmt
 from ..reflection import reflect_unit
+from .kinds import KINDS
 
+# What happens to a ray at a surface: Paths.events holds these indices into EVENTS.
 EVENTS = ("reflect", "refract", "tir")
+REFLECT, REFRACT, TIR = range(len(EVENTS))
 SPAWN = ("exclude", "offset", "t_min")
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
@@ -132,12 +135,11 @@ class Scene:
     def __init__(self, objects, methods=None, spawn="exclude", t_min=1e-9):
         self.objects = list(objects)
         for k, obj in enumerate(self.objects):
-            if getattr(obj, "kind", None) not in _GROUPS:
-                raise _validate.InputError(
-                    f"objects[{k}] must be a Plane, Sphere or Triangle, got {obj!r}")
+            if getattr(obj, "kind", None) not in KINDS:
+                raise _validate.InputError(f"objects[{k}] must be a {_kind_names()}, got {obj!r}")
         methods = dict(methods or {})
         for kind, method in methods.items():
-            allowed = _GROUPS.get(kind, (None, ()))[1]
+            allowed = KINDS[kind].METHODS if kind in KINDS else ()
             if method not in allowed:
                 raise _validate.InputError(
                     f"methods[{kind!r}] must be one of {allowed}, got {method!r}")
@@ -148,7 +150,7 @@ class Scene:
         for k, obj in enumerate(self.objects):
             key = (obj.kind, methods.get(obj.kind, obj.method))
             keys.setdefault(key, []).append(k)
-        self._groups = [_GROUPS[kind][0](self.objects, index, method)
+        self._groups = [_Group(KINDS[kind], self.objects, index, method)
                         for (kind, method), index in keys.items()]
         # Per object: its index within its group; the extra last entry answers
         # for "no object" (-1).
@@ -164,15 +166,11 @@ class Scene:
         p0 = _validate.vectors(p0, "p0")
         v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
         if p0.shape != (3,) or v0.shape != (3,):
+            # Not one_ray: the message must point to trace_many.
             raise _validate.InputError(
                 f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
                 "use trace_many for arrays of rays")
-        records = self._run(p0[None], v0[None], _bounces(max_bounces))
-        return Path(p0, v0,
-                    np.array([r[1][0] for r in records], dtype=p0.dtype).reshape(-1, 3),
-                    np.array([r[2][0] for r in records], dtype=p0.dtype).reshape(-1, 3),
-                    np.array([r[3][0] for r in records], dtype=int),
-                    tuple(EVENTS[r[4][0]] for r in records))
+        return self._paths(p0[None], v0[None], max_bounces).path(0)
 
     def trace_many(self, origins, directions, max_bounces=100):
         """Follow N rays at once; origins and directions (N, 3), or one of them (3,)."""
@@ -185,6 +183,9 @@ class Scene:
             raise _validate.InputError(
                 f"origins and directions must have the same shape, got {o.shape} and {d.shape}")
         o, d = (np.array(x) for x in np.broadcast_arrays(np.atleast_2d(o), np.atleast_2d(d)))
+        return self._paths(o, d, max_bounces)
+
+    def _paths(self, o, d, max_bounces):
         records = self._run(o, d, _bounces(max_bounces))
         n, b = len(o), len(records)
         points = np.full((n, b, 3), np.nan, dtype=o.dtype)
@@ -231,12 +232,13 @@ class Scene:
             point, n_out = np.empty_like(o), np.empty_like(o)
             for g in self._groups:
                 mine = np.isin(obj, g.index) if len(self._groups) > 1 else slice(None)
-                point[mine], n_out[mine] = g.surface(o[mine], d[mine], t[mine],
-                                                     self._local[obj[mine]])
+                point[mine], n_out[mine] = g.kind.surface(
+                    o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]],
+                    g.method)
             # Reflect off mirrors; refract into and out of glass.
             n = np.where((dot(d, n_out) > 0)[:, None], -n_out, n_out)  # faces the ray
             v1 = reflect_unit(d, n)
-            event = np.zeros(len(idx), dtype=np.int8)
+            event = np.full(len(idx), REFLECT, dtype=np.int8)
             if self._glass is not None:
                 index = self._glass[obj]
                 glass = np.isfinite(index)
@@ -244,7 +246,7 @@ class Scene:
                     entering = dot(d[glass], n_out[glass]) < 0
                     eta = np.where(entering, 1 / index[glass], index[glass]).astype(o.dtype)
                     v1[glass], tir = refraction.snell(d[glass], n[glass], eta)
-                    event[glass] = np.where(tir, 2, 1)
+                    event[glass] = np.where(tir, TIR, REFRACT)
             records.append((idx, point, v1, obj, event))
             last, inward, p1 = obj, dot(v1, n_out) < 0, point
             o = self._spawn(point, d, v1, n, o)
@@ -286,12 +288,14 @@ def _bounces(max_bounces):
     return int(max_bounces)
 
 
-# === One group per kind: every object of that kind as stacked arrays === #
+# === One group per kind and method: its objects as stacked arrays === #
 
 class _Group:
-    def __init__(self, objects, index, method):
-        self.index = np.array(index)
-        self.method = method
+    """The objects of one kind (a class of `lesson.tracer.kinds`) and one method."""
+
+    def __init__(self, kind, objects, index, method):
+        self.kind, self.index, self.method = kind, np.array(index), method
+        self._arrays = kind.stack([objects[k] for k in index])
         self._cache = {}
         # member[k]: object k is in this group (the extra last entry: "no object").
         self.member = np.zeros(len(objects) + 1, dtype=bool)
@@ -306,85 +310,34 @@ class _Group:
     def nearest(self, o, d, own, last, inward, t_min, p1):
         """(t, j): each ray's nearest hit in this group, j its index in the group.
 
-        p1 is where each ray's last event was (its origin before `_spawn`)."""
+        `own` (spawn "exclude"): each ray's index into the group of the object
+        it just left; p1 is where each ray's last event was (its origin before
+        `_spawn`)."""
+        arrays = self.arrays(o.dtype)
+        t = _ahead(self.kind.roots(o[:, None], d[:, None], arrays, self.method), t_min)
         if own is not None:
-            # `own` is an index into the group of the object just left: keep it
-            # only for rays that left an object of this group.
-            own = np.where(self.member[last], own, -1)
-        t = self.all_t(o[:, None], d[:, None], own, inward, t_min, p1)
+            # Keep `own` only for rays that left an object of this group: that
+            # object is met again only where its kind says (a flat one never).
+            rows = np.flatnonzero(self.member[last] & (own >= 0))
+            if len(rows):
+                cols = own[rows]
+                t[rows, cols] = self.kind.again(p1[rows], d[rows], arrays, cols, inward[rows],
+                                                self.method)
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 
-    @staticmethod
-    def _exclude(t, own):
-        # Flat surfaces (and spheres left outwards) cannot be met again at once.
-        rows = np.flatnonzero(own >= 0) if own is not None else ()
-        if len(rows):
-            t[rows, own[rows]] = np.inf
-        return t
+
+def _ahead(roots, t_min):
+    """The first of the ascending `roots` beyond t_min, +inf if none. A kernel's
+    roots are > 0 or +inf already, so a single root needs no mask at t_min = 0."""
+    if len(roots) == 1 and not t_min:
+        return roots[0]
+    t = np.inf
+    for root in reversed(roots):
+        t = np.where(root > t_min, root, t)
+    return t
 
 
-class _Planes(_Group):
-    def __init__(self, objects, index, method):
-        super().__init__(objects, index, method)
-        self._arrays = (np.array([objects[k].point for k in index]),
-                        np.array([objects[k].normal for k in index]))
-
-    def all_t(self, o, d, own, inward, t_min, p1):
-        a, n = self.arrays(o.dtype)
-        t = plane.plane_t(o, d, a, n, self.method)
-        if t_min:
-            t = np.where(t > t_min, t, np.inf)
-        return self._exclude(t, own)
-
-    def surface(self, o, d, t, j):
-        return o + t[:, None] * d, self.arrays(o.dtype)[1][j]
-
-
-class _Triangles(_Group):
-    def __init__(self, objects, index, method):
-        super().__init__(objects, index, method)
-        # The vertices themselves, not q1 + e1: a vertex shared by two
-        # triangles must give the same numbers in both (see triangle.py).
-        self._arrays = tuple(np.array([getattr(objects[k], name) for k in index])
-                             for name in ("q1", "q2", "q3", "normal"))
-
-    def all_t(self, o, d, own, inward, t_min, p1):
-        q1, q2, q3, _ = self.arrays(o.dtype)
-        t = triangle.triangle_hits(o, d, q1, q2, q3, self.method)[0]
-        if t_min:
-            t = np.where(t > t_min, t, np.inf)
-        return self._exclude(t, own)
-
-    def surface(self, o, d, t, j):
-        return o + t[:, None] * d, self.arrays(o.dtype)[3][j]
-
-
-class _Spheres(_Group):
-    def __init__(self, objects, index, method):
-        super().__init__(objects, index, method)
-        self._arrays = (np.array([objects[k].center for k in index]),
-                        np.array([objects[k].r for k in index]))
-
-    def all_t(self, o, d, own, inward, t_min, p1):
-        c, r = self.arrays(o.dtype)
-        t1, t2 = sphere.sphere_roots(o, d, c, r, self.method)
-        t = sphere.first_root(t1, t2, t_min)
-        rows = np.flatnonzero(own >= 0) if own is not None else ()
-        if len(rows):
-            # A sphere left inwards is met again only at its far root, taken
-            # from p1 itself: the backed-up origin serves the other surfaces,
-            # and starting the chord there would shift it by delta each bounce.
-            cols = own[rows]
-            far = sphere.sphere_roots(p1[rows], d[rows, 0], c[cols], r[cols], self.method)[1]
-            t[rows, cols] = np.where(inward[rows], far, np.inf)
-        return t
-
-    def surface(self, o, d, t, j):
-        c, r = self.arrays(o.dtype)
-        point, rel = sphere.sphere_surface(o, d, t, c[j], r[j], self.method)
-        return point, unit(rel)
-
-
-_GROUPS = {"plane": (_Planes, plane.METHODS), "sphere": (_Spheres, sphere.METHODS),
-           "triangle": (_Triangles, triangle.METHODS)}
+def _kind_names():
+    names = sorted(cls.__name__ for cls in KINDS.values())
+    return f"{', '.join(names[:-1])} or {names[-1]}"

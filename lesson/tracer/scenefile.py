@@ -48,19 +48,15 @@ import numpy as np
 
 from .._validate import InputError
 from .scene import Scene
-from .surfaces import Plane, Sphere, Triangle
+from .kinds import KINDS
 
 MAX_BYTES = 10 * 2**20   # the largest scene file read, in bytes (10 MiB)
 MAX_BOUNCES = 100_000      # the largest max_bounces, in the file or on the command line
 MAX_DIGITS = 400         # an integer longer than this is "too large" (float64 ends at 309)
 FIFO_WAIT = 3.0          # seconds to wait for the first byte from a FIFO
 
-FIELDS = {
-    "plane": (Plane, ("point", "normal"), ()),
-    "sphere": (Sphere, ("center", "r"), ("glass",)),
-    "triangle": (Triangle, ("q1", "q2", "q3"), ()),
-}
-VECTORS = {"point", "normal", "center", "q1", "q2", "q3"}
+# Per kind: its class, its required and its optional fields (see lesson.tracer.kinds).
+FIELDS = {name: (cls, cls.fields, cls.optional) for name, cls in KINDS.items()}
 TOP = {"objects", "ray", "max_bounces", "methods", "spawn", "description"}
 _BOMS = ((b"\x00\x00\xfe\xff", "utf-32-be"), (b"\xff\xfe\x00\x00", "utf-32-le"),
          (b"\xef\xbb\xbf", "utf-8-sig"), (b"\xfe\xff", "utf-16-be"), (b"\xff\xfe", "utf-16-le"))
@@ -363,9 +359,9 @@ def _object(item, where):
     args = {}
     for key in sorted(given):
         value = item[key]
-        if key in VECTORS:
+        if key in cls.vectors:
             args[key] = vector(value, f"{where}.{key}")
-        elif key == "glass" and value is None:
+        elif key in cls.nullable and value is None:
             args[key] = None
         else:
             args[key] = number(value, f"{where}.{key}")

@@ -1,0 +1,90 @@
+"""`Surface`: what every kind of surface gives the rest of the package (pbrt's Shape).
+
+A kind is a class (`Plane`, `Sphere`, `Triangle`): its objects are the
+surfaces of a scene, and its class attributes and class methods are the kind's
+interface, used by the scene (`lesson.tracer.scene`), the scene-file reader,
+the numerics report and reference tracer, and the plotting:
+
+kind, METHODS, default, textbook
+    its name (the key in `lesson.tracer.kinds.KINDS` and a scene file's
+    "type"), its intersection methods, the default one and the textbook one
+    (the report compares the two).
+fields, optional, vectors, nullable
+    a scene file's fields: required, optional, which are 3-vectors, which may
+    be null; `cls(**fields)` makes the object.
+stacked, roots, surface, again
+    the tracer's kernel: `stacked` names the attributes stacked into arrays
+    for a scene group (`stack(objects)`), `roots(o, d, arrays, method)` every
+    root t (ascending, +inf for none) of rays (N, 1, 3) at the group's M
+    objects, `surface(o, d, t, arrays, j, method)` the hit point and unit
+    outward normal, `again(...)` the far t at which a ray that has just left
+    the surface meets it again (+inf: never, as for a flat surface).
+case_t, case_surface, case_kernel, exact_case, exact_step, exact_normal
+    the numerics: the kernel on one stiff case of `lesson.numerics.catalogue`
+    (its inputs named as in the case), the time of it, and the exact twin in
+    rationals / mpmath (`lesson._exact`) for the reference answers and the
+    exact tracer.
+draw, contains, extent
+    how a figure draws it (matplotlib, imported when called), whether points
+    are inside it (for glass), and its size for the scene's scale.
+"""
+
+import numpy as np
+
+from ... import _validate
+
+
+class Surface:
+    kind = None
+    METHODS = ()
+    default = textbook = None
+    fields, optional, vectors, nullable = (), (), (), ()
+    stacked = ()
+    slow = ()  # methods the report times on a tenth of the rays
+    glass = None
+    # The report's case: its decision, the values it measures, the answer's
+    # direction is computed by the report (so it needs no check of being unit).
+    decision, values, unit_direction = "hit", ("t", "direction"), False
+
+    def _method(self, method):
+        if method not in self.METHODS:
+            raise _validate.InputError(
+                f"method must be one of {self.METHODS}, got {method!r}")
+        return method
+
+    # === The tracer === #
+
+    @classmethod
+    def stack(cls, objects):
+        """The parameters of `objects` (all of this kind), stacked into arrays."""
+        return tuple(np.array([getattr(obj, name) for obj in objects]) for name in cls.stacked)
+
+    @staticmethod
+    def again(p1, d, arrays, cols, inward, method):
+        """Where rays that just left objects `cols` of the group meet them again: a
+        flat surface (or a convex one left outwards) never."""
+        return np.inf
+
+    # === The numerics report === #
+
+    @classmethod
+    def answer(cls, x, method):
+        """The kernel's answer to a case's inputs `x`: hit, t, point and the mirror direction."""
+        t = cls.case_t(x, method)
+        if not np.isfinite(t):
+            return {"hit": False}
+        point, normal = cls.case_surface(x, t, method)
+        v = x["v0"] / np.sqrt(x["v0"] @ x["v0"])
+        n_u = normal / np.sqrt(normal @ normal)
+        direction = v - 2 * (v @ n_u) * n_u
+        return {"hit": True, "t": t, "point": point, "direction": direction}
+
+    def exact_normal(self, point, normal):
+        """The exact normal at the exact hit `point` (`exact_step` already gave it)."""
+        return normal
+
+    # === Figures === #
+
+    def contains(self, points):
+        """Whether each of `points` (k, 3) lies inside: nothing lies inside a flat surface."""
+        return np.zeros(len(points), dtype=bool)
