@@ -333,7 +333,7 @@ def run_report(args):
         raise InputError(NEEDS_MPMATH)
     out = check_out(args.out) if args.out is not None else None
     plot_it = out is not None and _have("matplotlib")
-    from .numerics import report
+    from .numerics import report, tables
 
     try:
         results = report.build(quick=args.quick, rays=args.rays, progress=sys.stderr)
@@ -341,7 +341,7 @@ def run_report(args):
         if getattr(e, "name", None) == "mpmath":
             raise InputError(NEEDS_MPMATH) from None
         raise
-    text = report.render(results)
+    text = tables.render(results)
     with output() as stdout:
         if stdout is not None:
             stdout.write(text + "\n")
@@ -353,7 +353,7 @@ def run_report(args):
                 encoding="utf-8")
             written = [out / "report.md", out / "results.json"]
             if plot_it:
-                report.plot(results, out / "error_vs_time.png")
+                tables.plot(results, out / "error_vs_time.png")
                 written.append(out / "error_vs_time.png")
         except OSError as e:
             raise InputError(

@@ -20,7 +20,7 @@ import pytest
 
 from lesson import cli
 
-from lesson.numerics import report
+from lesson.numerics import report, tables
 
 from lesson.tracer import scenefile
 from lesson.tracer.scenefile import MAX_BOUNCES, MAX_BYTES, SceneFileError, load_scene
@@ -643,8 +643,8 @@ def test_report_without_mpmath_in_a_fresh_process():
 def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "build", lambda **kw: {"fake": True, "err": float("nan"),
                                                         "cond": [float("inf"), -float("inf")]})
-    monkeypatch.setattr(report, "render", lambda results: "# the report")
-    monkeypatch.setattr(report, "plot", lambda *a: pytest.fail("plotted without matplotlib"))
+    monkeypatch.setattr(tables, "render", lambda results: "# the report")
+    monkeypatch.setattr(tables, "plot", lambda *a: pytest.fail("plotted without matplotlib"))
     real = cli._have
     monkeypatch.setattr(cli, "_have", lambda m: False if m == "matplotlib" else real(m))
     status, err = report_main("--out", tmp_path / "out")

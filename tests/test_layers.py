@@ -103,5 +103,5 @@ def test_no_import_circle():
 def test_the_graph_is_read():
     # A control: the checker sees function-level and relative imports.
     assert "lesson.tracer.scene" in GRAPH["lesson.tracer.scenefile"]
-    assert "lesson.sphere" in GRAPH["lesson.tracer.surfaces"]
+    assert "lesson.sphere" in GRAPH["lesson.tracer.kinds.sphere"]
     assert "lesson.numerics.report" in GRAPH["lesson.cli"]

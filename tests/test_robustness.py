@@ -55,8 +55,8 @@ def test_default_method_is_as_good_as_the_problem_allows(case, dtype):
     cond = report.conditioning(case, dtype)
     row = report.measure(case, report.DEFAULTS[case.kind], dtype, cond=cond)
     assert not row["nan"], row
-    if case.kind == "refraction":
-        assert row["unit"] <= 4 * _eps(dtype), row
+    if case.subject.unit_direction:
+        assert row["unit"] <= case.unit_tolerance * _eps(dtype), row
     if row["flips"]:
         # One rounding unit changes the exact decision: no method can be held
         # to it (the far sphere in float32, a tangent ray rounded onto the tangent).
@@ -64,7 +64,7 @@ def test_default_method_is_as_good_as_the_problem_allows(case, dtype):
     assert row["decision"], row
     for err, limit in ((row["err_t"], row["cond_t"]), (row["err_v"], row["cond_v"])):
         if err is not None:
-            assert err <= max(limit, 8 * _eps(dtype)), row
+            assert err <= max(limit, case.tolerance * _eps(dtype)), row
 
 
 def test_textbook_sphere_fails_on_the_far_sphere():
@@ -241,11 +241,11 @@ PATHS = {p.name: p for p in catalogue.paths(quick=True)}
 def test_thousand_bounces_lose_nothing(name, spawn, dtype):
     out = report.check_path(PATHS[name], spawn, dtype)
     assert out["ok"], out
-    if name.startswith("mirror"):
+    if "angle_drift" in PATHS[name].tolerance:
         # The angle to the normal is kept. Each bounce may move the path by the
         # spawn's delta (SPAWN_ULPS = 16 rounding units of the scene's size,
         # ~2.3): 1000 bounces * 16 * eps * 2.3 * a factor 3 for the geometry.
-        assert out["angle_drift"] < 1e5 * _eps(dtype)
+        assert out["angle_drift"] < PATHS[name].tolerance["angle_drift"] * _eps(dtype)
 
 
 @pytest.mark.parametrize("dtype", DTYPES, ids=lambda d: np.dtype(d).name)

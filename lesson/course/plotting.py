@@ -1,5 +1,6 @@
-"""3-D pictures of surfaces and rays for the course notebooks (matplotlib), and the
-numerics report's tables for their "where it breaks" sections.
+"""3-D pictures of surfaces and rays for the course notebooks (matplotlib); the
+numerics report's tables for their "where it breaks" sections are in
+`lesson.numerics.tables`.
 
 Each function returns a `matplotlib.figure.Figure` made without pyplot, so no
 figure is left open behind the caller's back: a notebook shows the one that a
@@ -15,6 +16,11 @@ refracted segments (inside glass) in green, normals as short black arrows.
 """
 
 import numpy as np
+
+# How each kind of surface is drawn is the kind's own (lesson.tracer.kinds).
+from ..tracer.kinds.plane import draw_plane  # noqa: F401
+from ..tracer.kinds.sphere import draw_sphere  # noqa: F401
+from ..tracer.kinds.triangle import draw_triangle  # noqa: F401
 
 INCOMING, REFLECTED, REFRACTED = "tab:orange", "tab:blue", "tab:green"
 
@@ -43,61 +49,12 @@ def equal_axes(ax, points, pad=0.3):
     ax.set_zlabel("z")
 
 
-def draw_plane(ax, point, normal, half=2.5, color="0.6"):
-    """A square patch of the plane through `point` with normal `normal`; returns its corners."""
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    point, normal = np.asarray(point, float), np.asarray(normal, float)
-    normal = normal / np.linalg.norm(normal)
-    # Two unit vectors in the plane: any vector not along n, crossed with n.
-    helper = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
-    e1 = np.cross(normal, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
-    corners = np.array([point + half * (a * e1 + b * e2)
-                        for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-    ax.add_collection3d(Poly3DCollection([corners], facecolor=color, alpha=0.35,
-                                         edgecolor="0.4"))
-    return corners
-
-
-def draw_triangle(ax, q1, q2, q3, color="tab:purple", label=None):
-    """The triangle q1 q2 q3, filled; returns its vertices (3, 3)."""
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    q = np.array([q1, q2, q3], dtype=float)
-    ax.add_collection3d(Poly3DCollection([q], facecolor=color, alpha=0.35, edgecolor=color))
-    if label is not None:
-        c = q.mean(axis=0)
-        ax.text(c[0], c[1], c[2], label, color=color)
-    return q
-
-
-def draw_sphere(ax, center, r, color="0.6", alpha=0.2):
-    """A wire-frame sphere; returns the corners of its bounding box."""
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
-    c = np.asarray(center, float)
-    x = c[0] + r * np.cos(u) * np.sin(v)
-    y = c[1] + r * np.sin(u) * np.sin(v)
-    z = c[2] + r * np.cos(v)
-    ax.plot_wireframe(x, y, z, color=color, alpha=alpha, linewidth=0.6)
-    return np.array([c - r, c + r])
-
-
 def draw_objects(ax, objects):
     """Every Plane, Sphere and Triangle of a scene; returns points the view must hold."""
     colors = ["tab:purple", "tab:red", "tab:cyan", "tab:olive", "tab:brown", "tab:pink"]
     keep = []
     for k, obj in enumerate(objects):
-        color = colors[k % len(colors)]
-        if obj.kind == "triangle":
-            keep.append(draw_triangle(ax, obj.q1, obj.q2, obj.q3, color, label=str(k + 1)))
-        elif obj.kind == "sphere":
-            glass = obj.glass is not None
-            keep.append(draw_sphere(ax, obj.center, obj.r, "tab:green" if glass else color,
-                                    0.15 if glass else 0.3))
-        else:
-            keep.append(draw_plane(ax, obj.point, obj.normal))
+        keep.append(obj.draw(ax, colors[k % len(colors)], label=str(k + 1)))
     return np.concatenate(keep) if keep else np.zeros((0, 3))
 
 
@@ -214,8 +171,8 @@ def _inside_glass(objects, p0, points):
     mids = (pts[1:] + pts[:-1]) / 2
     inside = np.zeros(len(mids), dtype=bool)
     for obj in objects:
-        if obj.kind == "sphere" and obj.glass is not None:
-            inside |= np.linalg.norm(mids - obj.center, axis=1) < obj.r
+        if obj.glass is not None:
+            inside |= obj.contains(mids)
     return inside
 
 
@@ -287,63 +244,3 @@ def spheres_figure(v0_x, v0_y, max_bounces=30):
     fig = path_figure(scene.objects, path, tail=1.5, title=f"{len(path)} bounces", lead=2.0)
     fig.axes[0].view_init(elev=65, azim=-60)  # from above, into the gap between the spheres
     return fig
-
-
-# === Tables from the numerics report, for the notebooks' "where it breaks" sections === #
-
-
-def _err(x):
-    return "-" if x is None else ("nan/inf" if not np.isfinite(x) else f"{x:.1e}")
-
-
-def catalogue_table(kind):
-    """Each stiff case of `lesson.numerics.catalogue` of one kind, and every method's error on it.
-
-    The error is `lesson.numerics.report.measure`'s relative error of t (of the
-    direction v1 for refraction) in float64 against the exact answer; "wrong"
-    marks a wrong hit/miss (refract/TIR) decision, "-" a case without a hit.
-
-    >>> print(catalogue_table("plane").splitlines()[0])
-    case                    textbook    difference   what
-    """
-    from ..numerics import catalogue, report
-
-    methods = report.KINDS[kind]
-    key = "err_v" if kind == "refraction" else "err_t"
-    rows = [f"{'case':<22}  " + "".join(f"{m:<12}" for m in methods) + "what"]
-    for case in (c for c in catalogue.all_cases() if c.kind == kind):
-        cells = []
-        for method in methods:
-            r = report.measure(case, method, np.float64)
-            cells.append("wrong" if not r["decision"] else _err(r[key]))
-        rows.append(f"{case.name:<22}  " + "".join(f"{c:<12}" for c in cells) + case.what)
-    return "\n".join(rows)
-
-
-def seams_table(rays=2000):
-    """Rays (of `rays`) aimed at each shared edge or vertex of `lesson.numerics.catalogue.SEAMS`
-    that pass between the triangles, per triangle method."""
-    from ..numerics import catalogue, report
-    from .. import triangle
-
-    rows = [f"{'seam':<18}  " + "".join(f"{m:<17}" for m in triangle.METHODS) + "what"]
-    for seam in catalogue.SEAMS:
-        cells = [f"{report.leaks(seam, m, rays)[0]} leaks" for m in triangle.METHODS]
-        rows.append(f"{seam.name:<18}  " + "".join(f"{c:<17}" for c in cells) + seam.what)
-    return "\n".join(rows)
-
-
-def paths_table(names):
-    """Whether each spawn rule keeps the long paths `names` of `lesson.numerics.catalogue` right."""
-    from ..numerics import catalogue, report
-    from ..tracer.scene import SPAWN
-
-    rows = []
-    for case in (c for c in catalogue.paths(quick=True) if c.name in names):
-        rows.append(f"{case.name}: {case.what}; expected: {case.answer}")
-        for spawn in SPAWN:
-            r = report.check_path(case, spawn)
-            details = ", ".join(f"{k} = {v:.1e}" if isinstance(v, float) else f"{k} = {v}"
-                                for k, v in r.items() if k not in ("case", "spawn", "dtype", "ok"))
-            rows.append(f"  {spawn:<8} {'ok   ' if r['ok'] else 'WRONG'}  {details}")
-    return "\n".join(rows)

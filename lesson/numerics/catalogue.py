@@ -1,8 +1,9 @@
 """The stiff and extreme cases: where each textbook formula breaks, and why.
 
-Three lists:
+Three lists, and the refraction cases in a list of their own
+(`refraction_cases()`, `lesson.numerics.refractions`):
 
-CASES  one ray against one surface (or one refraction), each a `Case`:
+CASES  one ray against one surface, each a `Case` of one kind of surface:
        what it is, why it is hard, and its exact answer, with the float64
        inputs of the kernel. The exact answer stated here in words is
        checked against `lesson.numerics.reference` (exact rationals / mpmath, from the
@@ -11,7 +12,7 @@ SEAMS  meshes whose triangles share edges or a vertex (coplanar and folded),
        with rays aimed at the shared edge or vertex: every ray must hit one
        of the triangles (zero leaks).
 PATHS  long bounce sequences through whole scenes, with the physics each
-       must keep.
+       must keep (a function of `lesson.numerics.invariants`).
 
 `print(lines())` gives the catalogue one line a case. The inputs are float64;
 `Case.cast(dtype)` gives them in another dtype (the reference must then be
@@ -22,22 +23,38 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..tracer.surfaces import Plane, Sphere, Triangle
+from ..tracer.kinds import Plane, Sphere, Triangle
+from . import invariants
+from .refractions import CRITICAL, RefractionCase, _rotation, refraction_cases  # noqa: F401
 
-CRITICAL = float(np.arcsin(1 / 1.5))  # glass (1.5) to air
 
 
 @dataclass(frozen=True)
 class Case:
-    """One stiff case: `kind` is "sphere", "triangle", "plane" or "refraction"."""
+    """One stiff case of one ray at one surface: `surface` is its kind, a class of
+    `lesson.tracer.kinds`, and `inputs` are named as that kind's `case_t` reads them."""
 
     name: str
-    kind: str
+    surface: type
     what: str
     why: str
     answer: str
     inputs: dict = field(repr=False)
-    hit: bool = True  # the exact decision: hit (or, for refraction, refracted)
+    hit: bool = True  # the exact decision: hit
+
+    # A method's error must be within max(cond, tolerance * eps) where the
+    # decision is stable (tests/test_robustness.py).
+    tolerance = 8
+
+    @property
+    def kind(self):
+        """The name of the case's kind of surface."""
+        return self.surface.kind
+
+    @property
+    def subject(self):
+        """What the report measures: the kind, with its methods and kernels."""
+        return self.surface
 
     def cast(self, dtype):
         """The inputs as arrays of `dtype`."""
@@ -48,109 +65,48 @@ class Case:
         return f"{self.name:<22} {self.what} | {self.why} | {self.answer}"
 
 
-def _rotation(seed):
-    """A fixed rotation into general position (no axis-aligned coordinates)."""
-    rng = np.random.default_rng(seed)
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def _angle_ray(theta, rot):
-    # Unit v0 at angle theta to the normal n = rot @ (0, 1, 0), coming down onto it.
-    import mpmath
-
-    mpmath.mp.dps = 40
-    s, c = mpmath.sin(mpmath.mpf(theta)), mpmath.cos(mpmath.mpf(theta))
-    v0 = rot @ np.array([float(s), -float(c), 0.0])
-    return v0, rot @ np.array([0.0, 1.0, 0.0])
-
-
-def _refraction_cases():
-    rot = _rotation(5)
-    out = []
-    for sign, side in ((-1, "below"), (1, "above")):
-        for delta in (1e-6, 1e-12):
-            v0, n = _angle_ray(_critical_mp() + sign * delta, rot)
-            out.append(Case(
-                f"critical{sign * delta:+.0e}", "refraction",
-                f"glass to air, {delta:g} rad {side} the critical angle",
-                "sin2_t = eta^2 sin^2 theta_i is within ~1e-6 / 1e-12 of 1: cos_t = sqrt(1 - sin2_t) "
-                "is ill-conditioned and one rounding can flip the TIR decision",
-                "total internal reflection" if sign > 0 else
-                f"refracts, cos_t = {np.sqrt(2 * delta * 1.5 * np.cos(CRITICAL) * 1.5 * np.sin(CRITICAL)):.3g}",
-                {"v0": v0, "n": n, "eta": 1.5}, hit=sign < 0))
-    v0, n = _angle_ray(1e-9, rot)
-    out.append(Case("near-normal", "refraction", "air into glass 1e-9 rad from the normal",
-                    "cos_i rounds to 1, so acos gives theta_i = 0 and the angle route's "
-                    "v_t / sin theta_i is 0 / 0",
-                    "refracts, theta_t = 6.67e-10 rad", {"v0": v0, "n": n, "eta": 1 / 1.5}))
-    out.append(Case("normal", "refraction", "air into glass exactly along the normal",
-                    "v_t = 0 and sin theta_i = 0: the angle route divides 0 by 0",
-                    "refracts straight on, v1 = v0", {"v0": -rot @ [0.0, 1.0, 0.0],
-                                                      "n": rot @ [0.0, 1.0, 0.0], "eta": 1 / 1.5}))
-    v0, n = _angle_ray(np.pi / 2 - 1e-9, rot)
-    out.append(Case("grazing", "refraction", "air into glass 1e-9 rad from grazing",
-                    "cos_i ~ 1e-9 carries the whole answer's normal part",
-                    "refracts near the critical angle, theta_t = 0.7297 rad",
-                    {"v0": v0, "n": n, "eta": 1 / 1.5}))
-    v0, n = _angle_ray(0.7, rot)
-    out.append(Case("non-unit", "refraction", "glass to air at 0.7 rad, |v0| = 1e-4, |n| = 1e4",
-                    "the kernel needs unit vectors; 1e-4 and 1e4 must be normalised first",
-                    "refracts (0.7 rad < critical 0.7297 rad), |v1| = 1",
-                    {"v0": 1e-4 * v0, "n": 1e4 * n, "eta": 1.5}))
-    return out
-
-
-def _critical_mp():
-    import mpmath
-
-    mpmath.mp.dps = 40
-    return mpmath.asin(mpmath.mpf(1) / mpmath.mpf(1.5))
-
-
 def _sphere_cases():
     far = np.array([0.0, 0.0, 1e8])
     return [
-        Case("far-small", "sphere", "r = 1 at distance 1e8, ray 0.6 off the axis",
+        Case("far-small", Sphere, "r = 1 at distance 1e8, ray 0.6 off the axis",
              "b^2 and 4ac are both ~4e16 and differ by 2.56: b^2 - 4ac loses all its digits",
              "hit, t = 1e8 - 0.8",
              {"p0": [0.6, 0.0, 0.0], "v0": [0.0, 0.0, 1.0], "center": far, "r": 1.0}),
-        Case("far-tiny", "sphere", "r = 1e-6 at distance 1e3, ray 6e-7 off the axis",
+        Case("far-tiny", Sphere, "r = 1e-6 at distance 1e3, ray 6e-7 off the axis",
              "b^2 ~ 4e6 while the discriminant is ~2.6e-12: below one rounding of b^2",
              "hit, t = 1e3 - 8e-7",
              {"p0": [0.0, 6e-7, 0.0], "v0": [1.0, 0.0, 0.0], "center": [1e3, 0.0, 0.0],
               "r": 1e-6}),
-        Case("huge-outside", "sphere", "r = 1e8, eye 1e-3 outside it, oblique ray",
+        Case("huge-outside", Sphere, "r = 1e8, eye 1e-3 outside it, oblique ray",
              "c = |f|^2 - r^2 cancels (1e16 - 1e16) and -b + sqrt(disc) cancels too",
              "hit, t = 1e-3 / 0.8 = 1.25e-3 (to the binary inputs)",
              {"p0": [0.0, 0.0, -(1e8 + 1e-3)], "v0": [0.6, 0.0, 0.8], "center": [0.0, 0.0, 0.0],
               "r": 1e8}),
-        Case("tangent-hit", "sphere", "ray 2^-40 inside the tangent line of the unit sphere",
+        Case("tangent-hit", Sphere, "ray 2^-40 inside the tangent line of the unit sphere",
              "the discriminant ~ 8 * 2^-40 is a small difference of O(1) terms, and t depends on "
              "it through a square root",
              "hit, t = 5 - sqrt(1 - y^2) = 5 - 1.3e-6",
              {"p0": [-5.0, 1 - 2.0**-40, 0.0], "v0": [1.0, 0.0, 0.0], "center": [0.0, 0.0, 0.0],
               "r": 1.0}),
-        Case("tangent-miss", "sphere", "ray 2^-40 outside the tangent line of the unit sphere",
+        Case("tangent-miss", Sphere, "ray 2^-40 outside the tangent line of the unit sphere",
              "the same small discriminant, negative: a rounding error makes a phantom hit",
              "miss",
              {"p0": [-5.0, 1 + 2.0**-40, 0.0], "v0": [1.0, 0.0, 0.0], "center": [0.0, 0.0, 0.0],
               "r": 1.0}, hit=False),
-        Case("short-v0", "sphere", "unit sphere, |v0| = 1e-4",
+        Case("short-v0", Sphere, "unit sphere, |v0| = 1e-4",
              "a = 1e-8: t is measured in units of v0 and must come out as 42000",
              "hit, t = 4.2 / 1e-4 = 42000",
              {"p0": [-5.0, 0.6, 0.0], "v0": [1e-4, 0.0, 0.0], "center": [0.0, 0.0, 0.0], "r": 1.0}),
-        Case("long-v0", "sphere", "unit sphere, |v0| = 1e4",
+        Case("long-v0", Sphere, "unit sphere, |v0| = 1e4",
              "a = 1e8 and b ~ 1e5: the scale must cancel out of t exactly",
              "hit, t = 4.2 / 1e4 = 4.2e-4",
              {"p0": [-5.0, 0.6, 0.0], "v0": [1e4, 0.0, 0.0], "center": [0.0, 0.0, 0.0], "r": 1.0}),
-        Case("inside", "sphere", "ray from inside the sphere of radius 2",
+        Case("inside", Sphere, "ray from inside the sphere of radius 2",
              "t1 < 0 < t2: the far root is the hit, and c0 / q must pick it",
              "hit, t = the far root",
              {"p0": [0.1, 0.2, 0.3], "v0": [0.48, -0.6, 0.64], "center": [0.0, 0.0, 0.0],
               "r": 2.0}),
-        Case("translated-1e7", "sphere", "unit sphere and eye translated by 1e7",
+        Case("translated-1e7", Sphere, "unit sphere and eye translated by 1e7",
              "the coordinates carry 1e7, the geometry is O(1): 7 of 16 digits are spent on the "
              "translation",
              "hit, t = 4.2 - 2.8e-10 (1e7 + 0.6 rounds to 1e7 + 0.6 - 2.8e-10)",
@@ -165,34 +121,34 @@ def _triangle_cases():
     shift = 1e7
     s = 2.0**-30
     return [
-        Case("tiny", "triangle", "right triangle with legs 1e-4",
+        Case("tiny", Triangle, "right triangle with legs 1e-4",
              "det ~ 1e-8 is below Moeller-Trumbore's absolute EPSILON = 1e-6",
              "hit, t = 1",
              {"p0": [2.5e-5, 2.5e-5, 1.0], "v0": [0.0, 0.0, -1.0], "q1": [0.0, 0.0, 0.0],
               "q2": [1e-4, 0.0, 0.0], "q3": [0.0, 1e-4, 0.0]}),
-        Case("sliver", "triangle", "sliver 1 long and 1e-9 tall, oblique ray at its middle",
+        Case("sliver", Triangle, "sliver 1 long and 1e-9 tall, oblique ray at its middle",
              "the edge functions are differences of nearly equal products",
              "hit, t = 1",
              {"p0": [0.2, -0.2 + 2.5e-10, 1.0], "v0": [0.3, 0.2, -1.0], "q1": [0.0, 0.0, 0.0],
               "q2": [1.0, 0.0, 0.0], "q3": [0.5, 1e-9, 0.0]}),
-        Case("near-parallel", "triangle", "ray at 1e-8 rad to the triangle's plane",
+        Case("near-parallel", Triangle, "ray at 1e-8 rad to the triangle's plane",
              "det ~ 1e-8 and t ~ 1.5: the hit point moves 1e8 times as far as the ray tilts",
              "hit, t = 1.5 at (0.5, 0.25, 0)",
              {"p0": [-1.0, 0.25, 1.5e-8], "v0": [1.0, 0.0, -1e-8], "q1": q[0], "q2": q[1],
               "q3": q[2]}),
-        Case("scaled-2^-30", "triangle", "exercise 4's first triangle and ray scaled by 2^-30",
+        Case("scaled-2^-30", Triangle, "exercise 4's first triangle and ray scaled by 2^-30",
              "scaling by a power of two is exact, so t must scale exactly; det scales by 2^-60 "
              "and falls below EPSILON",
              "hit, t = 2^-30 * 32/65 (exercise 4's first t, 32/65)",
              {"p0": [s, 0.0, -2 * s], "v0": [1.0, 1.0, 5.0],
               "q1": [s * x for x in ex4[0]], "q2": [s * x for x in ex4[1]],
               "q3": [s * x for x in ex4[2]]}),
-        Case("long-v0", "triangle", "unit triangle, |v0| = 1e4, oblique",
+        Case("long-v0", Triangle, "unit triangle, |v0| = 1e4, oblique",
              "t in units of v0 is ~1e-4; nothing may depend on |v0|",
              "hit, t = 1e-4",
              {"p0": [0.2, 0.3, 1.0], "v0": [1e3, -2e3, -1e4], "q1": q[0], "q2": q[1],
               "q3": q[2]}),
-        Case("translated-1e7", "triangle", "exercise 4's first bounce translated by 1e7",
+        Case("translated-1e7", Triangle, "exercise 4's first bounce translated by 1e7",
              "edges are differences of ~1e7 coordinates: the translation costs 7 digits",
              "hit, t = 32/65, exercise 4's first hit",
              {"p0": [shift + 1, shift, shift - 2], "v0": [1.0, 1.0, 5.0],
@@ -207,16 +163,16 @@ def _plane_cases():
     u /= np.linalg.norm(u)
     a = np.array([1.234567e8, -2.345678e8, 3.456789e8])
     return [
-        Case("far-plane-eye-near", "plane", "plane through a ~ 4.3e8 from the origin, eye 1e-3 off it",
+        Case("far-plane-eye-near", Plane, "plane through a ~ 4.3e8 from the origin, eye 1e-3 off it",
              "a . n and p0 . n are ~4e8 and differ by 1e-3: their difference keeps 4 digits",
              "hit, t = 1e-3 / cos = 1.25e-3 (to the binary inputs)",
              {"p0": a + 1e-3 * n, "v0": -0.8 * n + 0.6 * u, "a": a, "n": n}),
-        Case("grazing-plane", "plane", "ray at 1e-12 rad to the plane z = 0, eye at height 1",
+        Case("grazing-plane", Plane, "ray at 1e-12 rad to the plane z = 0, eye at height 1",
              "v0 . n = 1e-12: t = 1e12 is sensitive to every bit of v0",
              "hit, t = 1e12",
              {"p0": [0.0, 0.0, 1.0], "v0": [1.0, 0.0, -1e-12], "a": [0.0, 0.0, 0.0],
               "n": [0.0, 0.0, 1.0]}),
-        Case("translated-1e7", "plane", "exercise 1's plane and eye translated by 1e7",
+        Case("translated-1e7", Plane, "exercise 1's plane and eye translated by 1e7",
              "a - p0 is exact (Sterbenz) but a . n - p0 . n rounds twice at 1e7",
              "hit, t = 2 in units of v0 = (1, 0, -1)",
              {"p0": [1e7, 1e7, 1e7 + 2], "v0": [1.0, 0.0, -1.0], "a": [1e7, 1e7, 1e7],
@@ -323,6 +279,10 @@ class PathCase:
     p0: np.ndarray = field(repr=False)
     v0: np.ndarray = field(repr=False)
     bounces: int = 0
+    # What the path must keep: a function of `lesson.numerics.invariants`, and
+    # its limits (in rounding units of the dtype).
+    invariant: object = field(default=None, repr=False)
+    tolerance: dict = field(default_factory=dict, repr=False)
 
 
 def corner_cube(seed=3, size=1.0, offset=(2.0, -1.0, 0.5)):
@@ -404,35 +364,34 @@ def _paths(quick=False):
                  "each ray leaves the sphere's inner wall and must meet it again only at the "
                  "far root; errors in the angle add up bounce after bounce",
                  "1000 hits, every one on the sphere, the angle to the normal the same at each",
-                 [Sphere(c, r)], p0s, v0s, n_bounce),
+                 [Sphere(c, r)], p0s, v0s, n_bounce, invariants.on_sphere,
+                 # angle_drift: 1000 bounces * SPAWN_ULPS 16 * ~2.3 (the scene's
+                 # size) * 3 for the geometry (checked by the tests)
+                 {"off_surface": 64, "angle_drift": 1e5}),
         PathCase("parallel-mirrors-1000", "1000 bounces between two parallel mirror planes 1 apart",
                  "the ray is almost normal to both: each new origin sits on a plane that the "
                  "rounded origin may be behind",
                  "1000 hits alternating between the two planes",
-                 [Plane(a1, n), Plane(a2, n)], mp0, mv0, n_bounce),
+                 [Plane(a1, n), Plane(a2, n)], mp0, mv0, n_bounce, invariants.alternating),
         PathCase("corner-cube", "rays into a corner-cube reflector of six triangles, rotated, "
                  "half of them aimed at its seams and corner",
                  "seams between triangles (coplanar and folded), hits at t ~ 0 next to the "
                  "corner, three mirrors meeting at one point",
                  "every ray leaves anti-parallel to how it came (v_out = -v0)",
-                 tris, cp0, cv0, 10),
+                 tris, cp0, cv0, 10, invariants.returned, {"return": 1e3}),
         PathCase("exercise4-translated-1e7", "exercise 4 with the whole scene translated by 1e7",
                  "coordinates ~1e7 carry the geometry in their last 9 digits; t_min = 1e-9 is "
                  "below the rounding of a hit point (~2e-9)",
                  "the exact hit sequence (exercise 4's ray: [0, 1, 0, 1]), points = the "
                  "untranslated ones + 1e7",
                  [Triangle(*(np.add(q, shift) for q in t)) for t in ex4],
-                 np.tile([1 + shift, shift, shift - 2], (len(ex_v0), 1)), ex_v0, 100),
+                 np.tile([1 + shift, shift, shift - 2], (len(ex_v0), 1)), ex_v0, 100,
+                 invariants.exact_paths),
     ]
 
 
 CASES = _sphere_cases() + _triangle_cases() + _plane_cases()
 SEAMS = _seams()
-
-
-def refraction_cases():
-    """The refraction cases (built with mpmath, so not at import time)."""
-    return _refraction_cases()
 
 
 def all_cases():

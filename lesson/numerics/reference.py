@@ -22,142 +22,14 @@ from fractions import Fraction
 
 import numpy as np
 
-DPS = 60
-
-
-def _mp():
-    import mpmath
-
-    mpmath.mp.dps = DPS
-    return mpmath
-
-
-def exact(x):
-    """The exact rational value of a float array, as nested lists of Fraction."""
-    a = np.asarray(x)
-    if a.ndim == 0:
-        return Fraction(float(a))
-    return [exact(row) for row in a]
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _sub(a, b):
-    return [x - y for x, y in zip(a, b)]
-
-
-def _cross(a, b):
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _mpf(q):
-    mp = _mp()
-    return mp.mpf(q.numerator) / q.denominator if isinstance(q, Fraction) else mp.mpf(q)
-
-
-def _mpv(v):
-    return [_mpf(x) for x in v]
-
-
-def _reflect(v, n):
-    # v - 2 (v . n) n / (n . n): n of any length, no square root.
-    k = 2 * _dot(v, n) / _dot(n, n)
-    return [x - k * y for x, y in zip(v, n)]
-
-
-def _unit(v):
-    mp = _mp()
-    s = mp.sqrt(_dot(v, v))
-    return [x / s for x in v]
-
+from .._exact import DPS, _dot, _mp, _mpf, _mpv, _reflect, _unit, exact  # noqa: F401
+from ..tracer.kinds import Plane, Sphere, Triangle
 
 # === One ray, one surface: the first hit ahead of the ray === #
 
-def plane(p0, v0, a, n):
-    """Exact t of the ray p0 + t v0 (v0 of any length) at the plane through a, normal n.
-
-    Returns a dict: `hit` (bool), `t` (Fraction or None), `point` and the
-    reflected unit `direction` (mpmath) when it hits.
-
-    >>> float(plane([0.0, 0.0, 2.0], [0.0, 0.0, -4.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0])["t"])
-    0.5
-    """
-    p0, v0, a, n = exact(p0), exact(v0), exact(a), exact(n)
-    den = _dot(v0, n)
-    if den == 0:
-        return {"hit": False, "t": None}
-    t = _dot(_sub(a, p0), n) / den
-    if t <= 0:
-        return {"hit": False, "t": None}
-    return _hit(p0, v0, t, n)
-
-
-def triangle(p0, v0, q1, q2, q3):
-    """Exact (t1, t2, t3) of the ray p0 + t1 v0 at the triangle q1 q2 q3, by Cramer's rule.
-
-    Edges and corners count as hits, as in `lesson.triangle`. Returns a dict
-    like `plane`'s, with `barycentric` = (t2, t3).
-
-    >>> r = triangle([0.25, 0.25, 1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    >>> r["hit"], r["t"], r["barycentric"]
-    (True, Fraction(1, 1), (Fraction(1, 4), Fraction(1, 4)))
-    """
-    p0, v0, q1, q2, q3 = (exact(x) for x in (p0, v0, q1, q2, q3))
-    e1, e2, s = _sub(q2, q1), _sub(q3, q1), _sub(p0, q1)
-    pvec = _cross(v0, e2)
-    det = _dot(e1, pvec)
-    if det == 0:
-        return {"hit": False, "t": None}
-    qvec = _cross(s, e1)
-    t2, t3, t1 = _dot(s, pvec) / det, _dot(v0, qvec) / det, _dot(e2, qvec) / det
-    if t1 <= 0 or t2 < 0 or t3 < 0 or t2 + t3 > 1:
-        return {"hit": False, "t": None}
-    out = _hit(p0, v0, t1, _cross(e1, e2))
-    out["barycentric"] = (t2, t3)
-    return out
-
-
-def sphere(p0, v0, center, r):
-    """The first root t > 0 of |p0 + t v0 - center|^2 = r^2, decided exactly.
-
-    The discriminant b^2 - 4 a c is an exact rational, so tangency
-    (discriminant 0, a miss as in `lesson.sphere`) is decided without
-    rounding; t itself is an mpmath number. Returns a dict like `plane`'s.
-
-    >>> r = sphere([0.0, 0.0, -5.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], 1.0)
-    >>> r["hit"], float(r["t"])
-    (True, 4.0)
-    """
-    mp = _mp()
-    p0, v0, c, r = exact(p0), exact(v0), exact(center), exact(r)
-    f = _sub(p0, c)
-    a, b, c0 = _dot(v0, v0), 2 * _dot(v0, f), _dot(f, f) - r * r
-    disc = b * b - 4 * a * c0
-    if disc <= 0:
-        return {"hit": False, "t": None, "disc": disc}
-    root = mp.sqrt(_mpf(disc))
-    if b < 0 and c0 > 0:  # outside, sphere ahead: the near root
-        # (-b - root) / 2a, written as c0 / q so that 60 digits stay 60 digits.
-        t = 2 * _mpf(c0) / (-_mpf(b) + root)
-    elif c0 < 0 or (c0 == 0 and b < 0):  # inside (or on it): the far root
-        t = (-_mpf(b) + root) / (2 * _mpf(a))
-    else:
-        return {"hit": False, "t": None, "disc": disc}
-    point = [_mpf(x) + t * _mpf(y) for x, y in zip(p0, v0)]
-    out = _hit(p0, v0, t, _sub(point, _mpv(c)), point=point)
-    out["disc"] = disc
-    return out
-
-
-def _hit(p0, v0, t, n, point=None):
-    if point is None:
-        point = [_mpf(x + t * y) if isinstance(t, Fraction) else _mpf(x) + t * _mpf(y)
-                 for x, y in zip(p0, v0)]
-    # The mirror direction of the unit incoming ray.
-    direction = _unit(_reflect(_mpv(v0), _mpv(n)))
-    return {"hit": True, "t": t, "point": point, "direction": direction}
+# Each kind's exact twin (see lesson.tracer.kinds): plane(p0, v0, a, n),
+# triangle(p0, v0, q1, q2, q3), sphere(p0, v0, center, r).
+plane, triangle, sphere = Plane.exact_case, Triangle.exact_case, Sphere.exact_case
 
 
 def refraction(v0, n, eta):
@@ -191,7 +63,7 @@ def refraction(v0, n, eta):
 # === Whole paths: the tracer in exact arithmetic === #
 
 def trace(objects, p0, v0, max_bounces):
-    """Follow one ray through mirrors (`lesson` Plane, Sphere, Triangle objects) exactly.
+    """Follow one ray through mirrors (objects of `lesson.tracer.kinds`) exactly.
 
     Flat surfaces are intersected in rationals while the path stays rational
     (until the first sphere); a sphere's hit points need square roots, after
@@ -212,84 +84,22 @@ def trace(objects, p0, v0, max_bounces):
     for _ in range(max_bounces):
         best = None
         for k, obj in enumerate(objects):
-            if obj.kind == "sphere":
-                t, normal = _sphere_exact(p, v, obj, skip_near=(k == last), inward=inward)
-            elif k == last:
-                continue
-            elif obj.kind == "plane":
-                t, normal = _plane_exact(p, v, obj)
-            else:
-                t, normal = _triangle_exact(p, v, obj)
+            t, normal = obj.exact_step(p, v, again=(k == last), inward=inward)
             if t is not None and (best is None or _mpf(t) < _mpf(best[0])):
                 best = (t, k, normal)
         if best is None:
             break
         t, k, normal = best
         point = [x + t * y for x, y in zip(p, v)]
-        if objects[k].kind == "sphere":
-            # Leaving a sphere: outward normal from the exact point.
-            normal = _sub(point, _mpv(exact(objects[k].center)))
+        normal = objects[k].exact_normal(point, normal)
         v_new = _reflect(v, normal)
-        inward = objects[k].kind == "sphere" and _dot(v_new, normal) < 0
+        # Only a curved surface can be met again, so only its `inward` counts.
+        inward = _dot(v_new, normal) < 0
         points.append([_mpf(x) for x in point])
         directions.append(_unit([_mpf(x) for x in v_new]))
         hits.append(k)
         p, v, last = point, v_new, k
     return points, directions, hits
-
-
-def _like(p, q):
-    # Rationals while the path is rational, mpmath numbers once it is not.
-    return q if isinstance(p[0], Fraction) else _mpv(q)
-
-
-def _plane_exact(p, v, obj):
-    a, n = _like(p, exact(obj.point)), _like(p, exact(obj.normal))
-    den = _dot(v, n)
-    if den == 0:
-        return None, None
-    t = _dot(_sub(a, p), n) / den
-    return (t, n) if t > 0 else (None, None)
-
-
-def _triangle_exact(p, v, obj):
-    q1, q2, q3 = (_like(p, exact(q)) for q in (obj.q1, obj.q2, obj.q3))
-    e1, e2, s = _sub(q2, q1), _sub(q3, q1), _sub(p, q1)
-    pvec = _cross(v, e2)
-    det = _dot(e1, pvec)
-    if det == 0:
-        return None, None
-    qvec = _cross(s, e1)
-    t2, t3, t1 = _dot(s, pvec) / det, _dot(v, qvec) / det, _dot(e2, qvec) / det
-    if t1 <= 0 or t2 < 0 or t3 < 0 or t2 + t3 > 1:
-        return None, None
-    return t1, _cross(e1, e2)
-
-
-def _sphere_exact(p, v, obj, skip_near, inward):
-    mp = _mp()
-    c, r = exact(obj.center), exact(obj.r)
-    p = [_mpf(x) for x in p]
-    v = [_mpf(x) for x in v]
-    f = _sub(p, _mpv(c))
-    a, b, c0 = _dot(v, v), 2 * _dot(v, f), _dot(f, f) - _mpf(r) ** 2
-    if skip_near:
-        # Leaving this sphere: outwards it is behind us; inwards, the far root.
-        if not inward:
-            return None, None
-        l = [x - (_dot(f, v) / a) * y for x, y in zip(f, v)]
-        disc = 4 * a * (_mpf(r) ** 2 - _dot(l, l))
-        return ((-b + mp.sqrt(disc)) / (2 * a) if disc > 0 else None), None
-    disc = b * b - 4 * a * c0
-    if disc <= 0:
-        return None, None
-    root = mp.sqrt(disc)
-    q = -(b + mp.sign(b) * root) / 2 if b != 0 else -root / 2
-    t1, t2 = sorted([q / a, c0 / q]) if q != 0 else (-root / (2 * a), root / (2 * a))
-    for t in (t1, t2):
-        if t > 0:
-            return t, None
-    return None, None
 
 
 # === How hard is the problem itself? === #

@@ -45,6 +45,7 @@ class Surface:
     # The report's case: its decision, the values it measures, the answer's
     # direction is computed by the report (so it needs no check of being unit).
     decision, values, unit_direction = "hit", ("t", "direction"), False
+    compared = ("t", "point", "direction")
 
     def _method(self, method):
         if method not in self.METHODS:
@@ -68,7 +69,7 @@ class Surface:
     # === The numerics report === #
 
     @classmethod
-    def answer(cls, x, method):
+    def answer_of(cls, x, method):
         """The kernel's answer to a case's inputs `x`: hit, t, point and the mirror direction."""
         t = cls.case_t(x, method)
         if not np.isfinite(t):
