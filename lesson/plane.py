@@ -94,27 +94,51 @@ def plane_hit(p0, v0, a, n, method="difference"):
 
 
 def derive_t():
-    """Solve (p0 + t v0) . n = 0 for t with sympy.
+    """Solve (p0 + t v0 - a) . n = 0 for t with sympy, step by step.
 
-    Returns a dict: the `equation` (a sympy Eq), the solution `t` and, for the
-    plane through a point a, `t_point` solving (p0 + t v0 - a) . n = 0, and
-    `check_difference`, (a - p0) . n - (a . n - p0 . n), which is 0.
+    Returns a `lesson.derivation.Derivation` in the names of `plane_t`. Steps:
+    the `equation`, sympy's solution `t`, the `difference` form
+    (a - p0) . n / (v0 . n) and the `textbook` form (d - p0 . n) / (v0 . n) with
+    d = a . n, the exercise's plane through the origin `t_origin`, and the
+    identities `check_solution` (sympy's t is the difference form) and
+    `check_difference` (the two numerators agree in exact arithmetic).
 
-    >>> derive_t()["t"]
+    >>> d = derive_t()
+    >>> d["t_origin"]
     (-n_x*p0_x - n_y*p0_y - n_z*p0_z)/(n_x*v0_x + n_y*v0_y + n_z*v0_z)
+    >>> print(d.steps["check_difference"])
+    check_difference: identity holds: 0
+        n_x*(a_x - p0_x) + n_y*(a_y - p0_y) + n_z*(a_z - p0_z) = -n_x*p0_x - n_y*p0_y - n_z*p0_z + d
+        The numerators of the two methods are equal in exact arithmetic; in floats the difference form is exact where the textbook one cancels.
     """
     import sympy as sp
 
-    t = sp.Symbol("t", real=True)
-    p0 = sp.Matrix(sp.symbols("p0_x p0_y p0_z", real=True))
-    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
-    n = sp.Matrix(sp.symbols("n_x n_y n_z", real=True))
-    a = sp.Matrix(sp.symbols("a_x a_y a_z", real=True))
-    equation = sp.Eq((p0 + t * v0).dot(n), 0)
-    (t_origin,) = sp.solve(equation, t)
-    (t_point,) = sp.solve(sp.Eq((p0 + t * v0 - a).dot(n), 0), t)
-    # The two numerators of `plane_t` agree in exact arithmetic.
-    check_difference = sp.expand((a - p0).dot(n) - (a.dot(n) - p0.dot(n)))
-    return {"equation": equation, "t": t_origin, "t_point": t_point,
-            "check_difference": check_difference,
-            "symbols": {"t": t, "p0": p0, "v0": v0, "n": n, "a": a}}
+    from .derivation import Derivation
+
+    d = Derivation("The ray meets the plane through a with normal n")
+    S = d.symbols
+    p0, v0, n, a, t = S.p0, S.v0, S.n, S.a, S.t
+    equation = d.state("equation", sp.Eq((p0 + t * v0 - a).dot(n), 0),
+                       "The ray's point p0 + t v0 is on the plane when p0 + t v0 - a is"
+                       " perpendicular to n.")
+    (solved,) = sp.solve(equation, t)
+    d.state("t", solved, "sympy solves the equation for t.", lhs=t)
+    difference = (a - p0).dot(n) / v0.dot(n)
+    d.state("difference", difference,
+            "The difference form t = (a - p0) . n / (v0 . n), `method=\"difference\"`.", lhs=t)
+    d.identity("check_solution", solved, difference,
+               "sympy's solution is the difference form.", sp.simplify(solved - difference))
+    dd = sp.Symbol("d", real=True)
+    d.define("d", dd, a.dot(n), "The plane written as q . n = d, with d = a . n.")
+    textbook = (dd - p0.dot(n)) / v0.dot(n)
+    d.state("textbook", textbook,
+            "The textbook form t = (d - p0 . n) / (v0 . n), `method=\"textbook\"`.", lhs=t)
+    d.identity("check_difference", (a - p0).dot(n), dd - p0.dot(n),
+               "The numerators of the two methods are equal in exact arithmetic; in floats"
+               " the difference form is exact where the textbook one cancels.",
+               sp.expand(d.unfold((a - p0).dot(n) - (dd - p0.dot(n)))))
+    d.state("t_origin", solved.xreplace(dict.fromkeys(a, 0)),
+            "The exercise's plane passes through the origin (a = 0): t = -(p0 . n) / (v0 . n)."
+            " No t when v0 . n = 0 (parallel); t <= 0 means the plane is behind the ray.",
+            lhs=t)
+    return d

@@ -41,38 +41,49 @@ def reflect_unit(v0, n):
 
 
 def derive_reflection():
-    """Show that v_perp - v_par = v0 - 2 (v0 . n) n, and that n -> -n changes nothing.
+    """Derive v1 = v0 - 2 (v0 . n) n from v_perp - v_par, step by step.
 
-    Returns a dict of sympy objects: the symbolic vectors `v0`, `n` (unit normal,
-    n . n = 1 substituted), `v_par`, `v_perp`, `v1`, and two expressions that
-    simplify to the zero vector: `check_formula` and `check_flip`.
+    Returns a `lesson.derivation.Derivation` for a unit normal n. Steps:
+    `v_par` = (v0 . n) n, `v_perp` = v0 - v_par, `v1` = v_perp - v_par,
+    `formula` = v0 - 2 (v0 . n) n, and the identities `check_formula`
+    (v1 is the formula), `check_split` (v_perp is perpendicular to n),
+    `check_unit` (|v1| = |v0|) and `check_flip` (-n gives the same v1).
 
     >>> d = derive_reflection()
-    >>> d["check_formula"], d["check_flip"]
-    (Matrix([
-    [0],
-    [0],
-    [0]]), Matrix([
-    [0],
-    [0],
-    [0]]))
+    >>> [step.holds for step in d.identities]
+    [True, True, True, True]
     """
     import sympy as sp
 
-    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
-    n = sp.Matrix(sp.symbols("n_x n_y n_z", real=True))
-    v_par = v0.dot(n) * n
-    v_perp = v0 - v_par
-    v1 = v_perp - v_par
+    from .derivation import Derivation
+    from .symbols import vector
+
+    d = Derivation("Mirror reflection")
+    S = d.symbols
+    v0, n = S.v0, S.n
+
+    def zero(x):
+        # x for a unit n: its remainder on division by n . n - 1 (as a polynomial in n_z).
+        return sp.rem(sp.expand(x), n.dot(n) - 1, n[2])
+
+    v_par, v_perp, v1 = vector("v_par"), vector("v_perp"), vector("v1")
+    d.define("v_par", v_par, v0.dot(n) * n,
+             "The part of v0 along the unit normal n: v_par = (v0 . n) n.")
+    d.define("v_perp", v_perp, v0 - v_par, "The rest, along the mirror: v_perp = v0 - v_par.")
+    d.identity("check_split", v_perp.dot(n), 0,
+               "v_perp is perpendicular to n (for a unit n), so the split is the right one.",
+               zero(d.unfold(v_perp).dot(n)))
+    d.define("v1", v1, v_perp - v_par,
+             "The mirror keeps v_perp and turns v_par round: v1 = v_perp - v_par.")
     formula = v0 - 2 * v0.dot(n) * n
+    d.state("formula", formula, "The formula of the code: v1 = v0 - 2 (v0 . n) n.", lhs=v1)
+    d.identity("check_formula", v1, formula,
+               "v_perp - v_par is v0 - 2 (v0 . n) n.", sp.expand(d.unfold(v1) - formula))
+    d.identity("check_unit", v1.dot(v1), v0.dot(v0),
+               "Reflection keeps the length: a unit v0 gives a unit v1.",
+               zero(formula.dot(formula) - v0.dot(v0)))
     flipped = v0 - 2 * v0.dot(-n) * (-n)
-    return {
-        "v0": v0,
-        "n": n,
-        "v_par": v_par,
-        "v_perp": v_perp,
-        "v1": v1,
-        "formula": formula,
-        "check_formula": sp.simplify(v1 - formula),
-        "check_flip": sp.simplify(flipped - formula),
-    }
+    d.identity("check_flip", flipped, formula,
+               "Replacing n by -n changes nothing: either side of the mirror gives the same v1.",
+               sp.expand(flipped - formula))
+    return d

@@ -226,66 +226,100 @@ def derive_watertight():
     In coordinates translated to p0 and sheared so that the ray runs along z
     (x' = x - (v0_x / v0_z) z, y' likewise), the 2-D edge functions of the
     vertices a = q1 - p0, b = q2 - p0, c = q3 - p0 are u = b'x c'y - b'y c'x,
-    v = c'x a'y - c'y a'x, w = a'x b'y - a'y b'x. Returns a dict of sympy
-    objects: `u`, `v`, `w`, `det` = u + v + w and `check`, the differences
-    (t1, t2, t3) - ((u a_z + v b_z + w c_z) / (v0_z det), v / det, w / det),
-    which simplify to zero (`lesson.triangle` permutes the axes first so that
-    v0_z is v0's largest component; the identity is the same).
+    v = c'x a'y - c'y a'x, w = a'x b'y - a'y b'x. Returns a
+    `lesson.derivation.Derivation`: steps `u`, `v`, `w`, `det` = u + v + w,
+    `solution` ((u a_z + v b_z + w c_z) / (v0_z det), v / det, w / det) and the
+    identity `check`, that this is Cramer's solution (`lesson.triangle`
+    permutes the axes first so that v0_z is v0's largest component; the
+    identity is the same).
 
     >>> derive_watertight()["check"]
     (0, 0, 0)
     """
     import sympy as sp
 
-    d = derive_cramer()
-    p0, v0 = d["symbols"]["p0"], d["symbols"]["v0"]
-    q1, e1, e2 = d["symbols"]["q1"], d["symbols"]["e1"], d["symbols"]["e2"]
+    from .derivation import Derivation
+
+    cramer = derive_cramer()
+    d = Derivation("The watertight test: edge functions in sheared coordinates")
+    S = d.symbols
+    p0, v0, q1, e1, e2 = S.p0, S.v0, S.q1, S.e1, S.e2
+    # The vertices relative to p0, with q2 = q1 + e1 and q3 = q1 + e2.
     a, b, c = q1 - p0, q1 + e1 - p0, q1 + e2 - p0
 
     def shear(p):
         return p[0] - v0[0] / v0[2] * p[2], p[1] - v0[1] / v0[2] * p[2]
 
     (ax, ay), (bx, by), (cx, cy) = shear(a), shear(b), shear(c)
-    u, v, w = bx * cy - by * cx, cx * ay - cy * ax, ax * by - ay * bx
-    det = u + v + w
+    u, v, w, det = sp.symbols("u v w det", real=True)
+    d.define("u", u, bx * cy - by * cx, "u, the edge function opposite q1, weighs q1.")
+    d.define("v", v, cx * ay - cy * ax, "v, the edge function opposite q2, weighs q2.")
+    d.define("w", w, ax * by - ay * bx, "w, the edge function opposite q3, weighs q3.")
+    d.define("det", det, u + v + w, "Their sum is the determinant (in sheared coordinates).")
     t1 = (u * a[2] + v * b[2] + w * c[2]) / (v0[2] * det)
-    check = tuple(sp.simplify(x - y) for x, y in zip(d["solution"], (t1, v / det, w / det)))
-    return {"u": u, "v": v, "w": w, "det": det, "t1": t1, "check": check}
+    solution = sp.Tuple(t1, v / det, w / det)
+    d.state("solution", solution, "The hit from the edge functions.",
+            lhs=sp.Tuple(S.t1, S.t2, S.t3))
+    d.identity("check", solution, sp.Tuple(*cramer.steps["solution"].expr),
+               "The edge functions give Cramer's t1, t2, t3.",
+               tuple(sp.cancel(x - y) for x, y in zip(d.unfold(solution),
+                                                       cramer.unfold(cramer.steps["solution"].expr))))
+    return d
 
 
 def derive_cramer():
     """Solve p0 + t1 v0 = q1 + t2 e1 + t3 e2 by Cramer's rule, and match Moeller-Trumbore.
 
-    Returns a dict of sympy objects: the system `matrix` M = [v0, -e1, -e2] and
-    right side `s`, the Cramer `solution` (t1, t2, t3), the Moeller-Trumbore
-    expressions `mt` (with P = v0 x e2, Q = s' x e1, s' = p0 - q1:
-    det = e1.P, t1 = e2.Q/det, t2 = s'.P/det, t3 = v0.Q/det) and
-    `check`, their differences, which simplify to zero.
+    Returns a `lesson.derivation.Derivation` in the names of this module. Steps:
+    `s` = q1 - p0, the `system` M (t1, t2, t3) = s with the `matrix`
+    M = [v0, -e1, -e2], its `det`, the Cramer `solution` (t1, t2, t3) as
+    ratios of determinants, the Moeller-Trumbore `pvec` = v0 x e2,
+    `qvec` = (p0 - q1) x e1, `det_mt` = e1 . pvec and `mt` (e2 . qvec,
+    (p0 - q1) . pvec, v0 . qvec) / det_mt; identities `check_det`
+    (det = v0 . (e1 x e2) = -det_mt) and `check` (the two solutions agree).
+    Values are in p0, v0, q1, q2, q3.
 
     >>> derive_cramer()["check"]
     (0, 0, 0)
     """
     import sympy as sp
 
-    p0 = sp.Matrix(sp.symbols("p0_x p0_y p0_z", real=True))
-    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
-    q1 = sp.Matrix(sp.symbols("q1_x q1_y q1_z", real=True))
-    e1 = sp.Matrix(sp.symbols("e1_x e1_y e1_z", real=True))
-    e2 = sp.Matrix(sp.symbols("e2_x e2_y e2_z", real=True))
+    from .derivation import Derivation
+    from .symbols import vector
+
+    d = Derivation("The ray meets the triangle: a 3 x 3 linear system")
+    S = d.symbols
+    p0, v0, q1, e1, e2 = S.p0, S.v0, S.q1, S.e1, S.e2
+    t = sp.Matrix([S.t1, S.t2, S.t3])
+    s = d.define("s", vector("s"), q1 - p0,
+                 "The right side s = q1 - p0; the edges are e1 = q2 - q1, e2 = q3 - q1.")
     m = sp.Matrix.hstack(v0, -e1, -e2)
-    s = q1 - p0
-    det = m.det()
+    d.state("system", sp.Eq(m * t, s),
+            "p0 + t1 v0 = q1 + t2 e1 + t3 e2, one equation per coordinate.")
+    d.state("matrix", m, "The system's matrix: the columns v0, -e1, -e2.", lhs=sp.Symbol("M"))
+    det = sp.Symbol("det", real=True)
+    d.define("det", det, m.det(),
+             "Its determinant; 0 when the ray runs parallel to the triangle's plane (a miss).")
+    d.identity("check_det", det, v0.dot(e1.cross(e2)),
+               "det M is the triple product v0 . (e1 x e2).",
+               sp.expand(d.unfold(det) - v0.dot(e1.cross(e2))))
     solution = []
     for k in range(3):
         mk = m.copy()
         mk[:, k] = s
-        solution.append(mk.det() / det)
-    P = v0.cross(e2)
-    s_mt = p0 - q1
-    Q = s_mt.cross(e1)
-    det_mt = e1.dot(P)
-    mt = (e2.dot(Q) / det_mt, s_mt.dot(P) / det_mt, v0.dot(Q) / det_mt)
-    check = tuple(sp.simplify(x - y) for x, y in zip(solution, mt))
-    return {"matrix": m, "s": s, "det": det, "solution": tuple(solution), "mt": mt,
-            "det_mt": det_mt, "check": check,
-            "symbols": {"p0": p0, "v0": v0, "q1": q1, "e1": e1, "e2": e2}}
+        solution.append(sp.factor_terms(mk.det()) / det)
+    d.state("solution", sp.Tuple(*solution),
+            "Cramer's rule: t_k is det M_k / det M, M_k being M with column k replaced by s.",
+            lhs=sp.Tuple(*t))
+    pvec, qvec, det_mt = vector("pvec"), vector("qvec"), sp.Symbol("det_mt", real=True)
+    d.define("pvec", pvec, v0.cross(e2), "Moeller-Trumbore: pvec = v0 x e2.")
+    d.define("qvec", qvec, (p0 - q1).cross(e1), "qvec = (p0 - q1) x e1.")
+    d.define("det_mt", det_mt, e1.dot(pvec), "det_mt = e1 . pvec, which is -det.")
+    mt = sp.Tuple(e2.dot(qvec) / det_mt, (p0 - q1).dot(pvec) / det_mt, v0.dot(qvec) / det_mt)
+    d.state("mt", mt, "Moeller and Trumbore's t1, t2, t3: triple products over det_mt.",
+            lhs=sp.Tuple(*t))
+    d.identity("check", sp.Tuple(*solution), mt,
+               "Cramer's rule and the triple products give the same three numbers.",
+               tuple(sp.cancel(x - y) for x, y in zip(d.unfold(sp.Tuple(*solution)),
+                                                       d.unfold(mt))))
+    return d
