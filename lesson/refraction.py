@@ -119,58 +119,108 @@ def refract(v, n, n1, n2, method="vector"):
 
 
 def derive_snell():
-    """Derive the vector form of Snell's law from n1 sin_i = n2 sin_t.
+    """Derive the vector form of Snell's law from n1 sin_i = n2 sin_t in the plane of incidence.
 
-    Works in the plane of incidence, normal n = (0, 1), incoming
-    v0 = (sin_i, -cos_i). Returns a dict of sympy objects: the vector formula
-    `v1` in 3-D symbols (v0, n, eta, with cos_i = -v0 . n), `cos_t`, the
-    `tir_condition` (no real cos_t) and the `critical` sine, and checks that
-    simplify to zero: `check_snell` (n1 sin_i - n2 sin_t), `check_unit`
-    (|v1|^2 - 1), `check_angles` (the angles route's v1 minus the vector
-    form's, the zero vector) and `check_sin2` (|v_t|^2 - (1 - cos_i^2) for
-    unit v0 and n).
+    Returns a `lesson.derivation.Derivation` in the names of `snell`
+    (cos_i = -v0 . n, v_t, eta = n1 / n2, cos_t). Steps: `cos_i`, the
+    tangential part `v_t` = v0 + cos_i n and the unit tangent `u` = v_t / sin_i,
+    `v0_plane` (v0 = sin_i u - cos_i n), Snell's `law`, `sin_t` = eta sin_i,
+    `cos_t`, `v1_plane` (sin_t u - cos_t n) and the recombined 3-D `v1` =
+    eta v0 + (eta cos_i - cos_t) n (its value in v0, n, eta); the `tir`
+    condition and the `critical` sine n2 / n1; identities `check_tangent`
+    (v_t . n = 0), `check_sin2` (|v_t|^2 = 1 - cos_i^2), `check_snell`
+    (v1 x n = eta v0 x n: n1 sin_i = n2 sin_t), `check_unit` (|v1| = 1),
+    `check_coplanar` and `check_angles` (the acos/asin route gives the same v1).
 
     >>> d = derive_snell()
-    >>> d["check_snell"], d["check_unit"], d["critical"]
-    (0, 0, n2/n1)
+    >>> print(d.steps["v1"].formula())
+    v1 = eta*v0 + (cos_i*eta - cos_t)*n
+    >>> d["critical"]
+    n2/n1
     """
     import sympy as sp
 
-    n1, n2 = sp.symbols("n1 n2", positive=True)
-    theta_i = sp.Symbol("theta_i", real=True)
-    eta = n1 / n2
-    sin_i, cos_i = sp.sin(theta_i), sp.cos(theta_i)
-    # Plane of incidence: components (tangential, normal).
-    n_2d = sp.Matrix([0, 1])
-    v0_2d = sp.Matrix([sin_i, -cos_i])
-    v_t = v0_2d + cos_i * n_2d
-    cos_t = sp.sqrt(1 - eta**2 * sin_i**2)
-    v1_2d = eta * v_t - cos_t * n_2d
-    sin_t = v1_2d[0]  # the tangential component of a unit vector is the sine
-    # The same formula for 3-D symbols, to lambdify and compare with `snell`.
-    v0 = sp.Matrix(sp.symbols("v0_x v0_y v0_z", real=True))
-    n = sp.Matrix(sp.symbols("n_x n_y n_z", real=True))
-    eta_s = sp.Symbol("eta", positive=True)
-    cos_i3 = -v0.dot(n)
-    v1 = eta_s * (v0 + cos_i3 * n) - sp.sqrt(1 - eta_s**2 * (1 - cos_i3**2)) * n
+    from .derivation import Derivation
+    from .symbols import vector
+
+    d = Derivation("Snell's law in vector form, from the plane of incidence")
+    S = d.symbols
+    v0, n, eta, n1, n2, cos_i, cos_t = S.v0, S.n, S.eta, S.n1, S.n2, S.cos_i, S.cos_t
+    sin_i, sin_t = sp.symbols("sin_i sin_t", nonnegative=True)
+
+    def on_units(x):
+        # x for unit v0 and n: reduce modulo v0 . v0 - 1 and n . n - 1.
+        x = sp.rem(sp.expand(x), n.dot(n) - 1, n[2])
+        return sp.expand(sp.rem(sp.expand(x), v0.dot(v0) - 1, v0[2]))
+
+    d.define("cos_i", cos_i, -v0.dot(n),
+             "n faces the ray (v0 . n < 0), so cos_i = -v0 . n > 0.")
+    v_t = vector("v_t")
+    d.define("v_t", v_t, v0 + cos_i * n,
+             "The tangential part of v0: v_t = v0 + cos_i n, v0 without its part along n.")
+    d.identity("check_tangent", v_t.dot(n), 0, "v_t lies in the surface (unit n).",
+               on_units(d.value(v_t.dot(n))))
+    d.identity("check_sin2", v_t.dot(v_t), 1 - cos_i**2,
+               "|v_t| = sin_i for unit v0 and n: the code takes sin_i^2 = |v_t|^2.",
+               on_units(d.value(v_t.dot(v_t) - (1 - cos_i**2))))
+    u = vector("u")
+    d.define("u", u, v_t / sin_i,
+             "The unit tangent u = v_t / sin_i: with n it spans the plane of incidence.")
+    # The plane of incidence, coordinates (along u, along n).
+    d.state("v0_plane", sp.Matrix([sin_i, -cos_i]),
+            "In the plane of incidence v0 = sin_i u - cos_i n: coordinates (sin_i, -cos_i).",
+            lhs=sp.Symbol("v0_plane"))
+    law = d.state("law", sp.Eq(n1 * sin_i, n2 * sin_t), "Snell's law, in the plane of incidence.")
+    (solved,) = sp.solve(law, sin_t)
+    d.define("sin_t", sin_t, solved.subs(n1, eta * n2),
+             "Solved for sin_t, with the one ratio of the code, eta = n1 / n2.")
+    d.define("cos_t", cos_t, sp.sqrt(1 - (eta * sin_i) ** 2).subs(sin_i**2, 1 - cos_i**2),
+             "The refracted ray goes on through the surface: cos_t = +sqrt(1 - sin_t^2),"
+             " with sin_i^2 = 1 - cos_i^2.")
+    d.state("v1_plane", sp.Matrix([sin_t, -cos_t]),
+            "The refracted unit vector in the plane: v1 = sin_t u - cos_t n.",
+            lhs=sp.Symbol("v1_plane"))
+    # Back to 3-D: v1 = sin_t u - cos_t n, with u = v_t / sin_i and sin_t = eta sin_i.
+    v1_3d = (d.steps["sin_t"].expr * d.steps["v_t"].expr / sin_i - cos_t * n).applyfunc(sp.expand)
+    coeff_v0 = sp.factor(v1_3d[0].coeff(v0[0]))
+    coeff_n = sp.collect(v1_3d[0].coeff(n[0]), eta)
+    V0, N, V1 = (sp.MatrixSymbol(name, 3, 1) for name in ("v0", "n", "v1"))
+    components = coeff_v0 * v0 + coeff_n * n
+    d.identity("check_recombine", sp.Symbol("v1_x"), v1_3d[0],
+               "Recombining sin_t u - cos_t n: sin_i cancels, leaving eta v0 + (eta cos_i - cos_t) n"
+               " (each component alike).",
+               sp.expand(v1_3d - components).applyfunc(sp.expand))
+    d.state("v1", coeff_v0 * V0 + coeff_n * N,
+            "The vector form of the code: v1 = eta v0 + (eta cos_i - cos_t) n.", lhs=V1,
+            value=d.value(components))
+    v1 = d.value(components)  # in v0, n, eta
+    d.identity("check_snell", sp.Symbol("v1 x n"), eta * sp.Symbol("v0 x n"),
+               "v1 x n = eta v0 x n: the sines (|v1 x n| = sin_t, |v0 x n| = sin_i) obey"
+               " n1 sin_i = n2 sin_t.",
+               (v1.cross(n) - eta * v0.cross(n)).applyfunc(lambda x: on_units(x)))
+    # |v1|^2 from the dot products v0.v0 = 1, n.n = 1, v0.n = -cos_i.
+    a_, b_ = coeff_v0, coeff_n
+    norm2 = a_**2 + 2 * a_ * b_ * (-cos_i) + b_**2
+    d.identity("check_unit", sp.Symbol("|v1|") ** 2, 1,
+               "v1 is a unit vector: eta^2 - 2 eta cos_i (eta cos_i - cos_t) + (eta cos_i - cos_t)^2"
+               " = 1 with cos_t^2 = 1 - eta^2 (1 - cos_i^2).",
+               sp.expand(sp.expand(norm2).subs(cos_t**2, d.steps["cos_t"].expr ** 2) - 1))
+    d.identity("check_coplanar", sp.Symbol("v1 . (v0 x n)"), 0,
+               "v1 stays in the plane of incidence, spanned by v0 and n.",
+               sp.expand(v1.dot(v0.cross(n))))
+    d.state("tir", sp.Gt(eta**2 * (1 - cos_i**2), 1),
+            "Total internal reflection: no real cos_t when eta^2 sin_i^2 > 1.")
     s = sp.Symbol("s", positive=True)
-    (critical,) = sp.solve(sp.Eq(1 - eta**2 * s**2, 0), s)
-    # The angles route, theta_t = asin(eta sin theta_i), gives the same v1:
-    # its tangential part sin theta_t (v_t / sin theta_i) and normal part
-    # -cos theta_t n match the vector form's eta v_t and -cos_t n.
-    theta_t = sp.asin(eta * sin_i)
-    v1_angles = sp.sin(theta_t) * v_t / sin_i - sp.cos(theta_t) * n_2d
-    check_angles = sp.simplify(v1_angles - v1_2d)
-    # sin_i^2 from |v_t|^2 equals 1 - cos_i^2 for a unit v0 and unit n.
-    v_t3 = v0 + cos_i3 * n
-    unit_v0_n = {v0[2]: sp.sqrt(1 - v0[0]**2 - v0[1]**2), n[2]: sp.sqrt(1 - n[0]**2 - n[1]**2)}
-    check_sin2 = sp.simplify((v_t3.dot(v_t3) - (1 - cos_i3**2)).subs(unit_v0_n))
-    return {
-        "v1": v1, "cos_t": cos_t, "v1_plane": v1_2d,
-        "tir_condition": sp.Gt(eta**2 * sin_i**2, 1),
-        "critical": critical,
-        "check_snell": sp.simplify(n1 * sin_i - n2 * sin_t),
-        "check_unit": sp.simplify(v1_2d.dot(v1_2d) - 1),
-        "v1_angles": v1_angles, "check_angles": check_angles, "check_sin2": check_sin2,
-        "symbols": {"v0": v0, "n": n, "eta": eta_s, "n1": n1, "n2": n2, "theta_i": theta_i},
-    }
+    (critical,) = sp.solve(sp.Eq(1 - (n1 / n2) ** 2 * s**2, 0), s)
+    d.state("critical", critical,
+            "The critical sine, where cos_t = 0: sin_c = 1 / eta = n2 / n1 (only for n1 > n2).",
+            lhs=sp.Symbol("sin_c"))
+    # The angles route, theta_t = asin(eta sin theta_i), gives the same v1 in the plane.
+    theta_i = sp.Symbol("theta_i", real=True)
+    theta_t = sp.asin(eta * sp.sin(theta_i))
+    angles = sp.Matrix([sp.sin(theta_t), -sp.cos(theta_t)])
+    vector_form = sp.Matrix([eta * sp.sin(theta_i), -sp.sqrt(1 - eta**2 * sp.sin(theta_i) ** 2)])
+    d.identity("check_angles", angles, vector_form,
+               "The angles route (acos, asin) gives the same v1 in exact arithmetic.",
+               sp.simplify(angles - vector_form))
+    return d

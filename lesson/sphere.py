@@ -195,7 +195,7 @@ def derive_quadratic():
     (-4*a*c0 + b**2, v0_x**2 + v0_y**2 + v0_z**2)
     >>> print(d.steps["check_discriminant"])
     check_discriminant: identity holds: 0
-        -4*a*c0 + b**2 = 4*a*(r**2 - l_x**2 - l_y**2 - l_z**2)
+        -4*a*c0 + b**2 = 4*a*(-l_x**2 - l_y**2 - l_z**2 + r**2)
         Lagrange's identity (f.f)(v0.v0) - (f.v0)^2 = |f x v0|^2 makes the two discriminants equal: the robust one subtracts no large numbers.
     """
     import sympy as sp
