@@ -19,6 +19,7 @@ from lesson.reflectance import fresnel, schlick  # noqa: E402
 from lesson.reflection import reflect  # noqa: E402
 
 from lesson import reflectance  # noqa: E402
+from lesson.symbols import symbols  # noqa: E402
 from lesson.refraction import refract, snell  # noqa: E402
 
 N = 400
@@ -65,9 +66,9 @@ def _finite(*arrays):
 @pytest.mark.parametrize("method", PLANE_METHODS)
 def test_plane_t_matches_derive_t(rng, method):
     d = derived(plane.derive_t)
-    s = d["symbols"]
-    t_origin = sp.lambdify(_flat(s["p0"], s["v0"], s["n"]), d["t"], "numpy")
-    t_point = sp.lambdify(_flat(s["p0"], s["v0"], s["n"], s["a"]), d["t_point"], "numpy")
+    S = symbols()
+    t_origin = sp.lambdify(_flat(S.p0, S.v0, S.n), d["t_origin"], "numpy")
+    t_point = sp.lambdify(_flat(S.p0, S.v0, S.n, S.a), d["t"], "numpy")
     p0 = rng.uniform(-20, 20, (N, 3))
     v0 = _unit(rng.normal(size=(N, 3)))
     n = rng.normal(size=(N, 3)) * rng.uniform(0.1, 5, (N, 1))  # any length
@@ -84,11 +85,13 @@ def test_plane_t_matches_derive_t(rng, method):
 
 def test_derive_t_solves_its_equation():
     d = derived(plane.derive_t)
-    s = d["symbols"]
-    assert sp.simplify(d["equation"].lhs.subs(s["t"], d["t"])) == 0
-    residual = (s["p0"] + d["t_point"] * s["v0"] - s["a"]).dot(s["n"])
+    S = symbols()
+    assert sp.simplify(d["equation"].lhs.subs(S.t, d["t"])) == 0
+    residual = (S.p0 + d["t"] * S.v0 - S.a).dot(S.n)
     assert sp.simplify(residual) == 0
-    assert sp.simplify(d["t_point"].subs({a: 0 for a in s["a"]}) - d["t"]) == 0
+    assert sp.simplify(d["t"].subs({a: 0 for a in S.a}) - d["t_origin"]) == 0
+    for form in ("difference", "textbook"):
+        assert sp.simplify(d[form] - (S.a - S.p0).dot(S.n) / S.v0.dot(S.n)) == 0
 
 
 # === Sphere === #
@@ -96,8 +99,8 @@ def test_derive_t_solves_its_equation():
 @pytest.mark.parametrize("method", sphere.METHODS)
 def test_sphere_roots_match_derive_quadratic(rng, method):
     d = derived(sphere.derive_quadratic)
-    s = d["symbols"]
-    args = _flat(s["p0"], s["v0"]) + [s["r"]]
+    S = symbols()
+    args = _flat(S.p0, S.v0, S.center) + [S.r]
     lo, hi = (sp.lambdify(args, root, "numpy") for root in d["roots"])
     center = rng.uniform(-10, 10, (N, 3))
     r = rng.uniform(0.2, 6, N)
@@ -106,9 +109,8 @@ def test_sphere_roots_match_derive_quadratic(rng, method):
     # Aim half the rays at the sphere, so that there are hits (and inside starts).
     aim = center + _unit(rng.normal(size=(N, 3))) * (r * rng.uniform(0, 1.2, N))[:, None]
     v0[::2] = _unit(aim - p0)[::2]
-    f = p0 - center
     with np.errstate(invalid="ignore"):
-        want1, want2 = lo(*_cols(f, v0), r), hi(*_cols(f, v0), r)
+        want1, want2 = lo(*_cols(p0, v0, center), r), hi(*_cols(p0, v0, center), r)
     t1, t2 = sphere.sphere_roots(p0, v0, center, r, method)
     real = np.isfinite(want1)
     assert 0.2 * N < real.sum() < 0.9 * N
@@ -121,20 +123,20 @@ def test_sphere_roots_match_derive_quadratic(rng, method):
 
 def test_derive_quadratic_identities():
     d = derived(sphere.derive_quadratic)
-    s = d["symbols"]
+    S = symbols()
     assert d["check_expansion"] == 0
     assert tuple(d["check_vieta"]) == (0, 0)
     assert d["check_discriminant"] == 0
     # Independently: each root solves a t^2 + b t + c = 0, Vieta's sum and product.
-    a, b, c = d["a"], d["b"], d["c"]
+    a, b, c = d["a"], d["b"], d["c0"]
     for root in d["roots"]:
         assert sp.simplify(sp.expand(a * root**2 + b * root + c)) == 0
     assert sp.simplify(d["roots"][0] + d["roots"][1] + b / a) == 0
     assert sp.simplify(d["roots"][0] * d["roots"][1] - c / a) == 0
-    p0, v0 = s["p0"], s["v0"]
+    f, v0 = S.p0 - S.center, S.v0
     assert sp.expand(a - v0.dot(v0)) == 0
-    assert sp.expand(b - 2 * v0.dot(p0)) == 0
-    assert sp.expand(c - (p0.dot(p0) - s["r"] ** 2)) == 0
+    assert sp.expand(b - 2 * v0.dot(f)) == 0
+    assert sp.expand(c - (f.dot(f) - S.r ** 2)) == 0
 
 
 # === Triangle === #
@@ -158,8 +160,8 @@ def _triangle_rays(rng, inside):
 def _cramer():
     """derive_cramer's (t1, t2, t3) as a numpy function of the 15 coordinates."""
     d = derived(triangle.derive_cramer)
-    s = d["symbols"]
-    args = _flat(s["p0"], s["v0"], s["q1"], s["e1"], s["e2"])
+    S = symbols()
+    args = _flat(S.p0, S.v0, S.q1, S.q2, S.q3)
     return sp.lambdify(args, list(d["solution"]), "numpy")
 
 
@@ -171,7 +173,7 @@ def test_triangle_hits_match_derive_cramer(rng, method):
     det = np.linalg.det(np.stack([v0, -e1, -e2], axis=-1))
     keep = np.abs(det) > 1e-3
     p0, v0, q1, e1, e2, t2, t3 = (x[keep] for x in (p0, v0, q1, e1, e2, t2, t3))
-    want = np.array(cramer(*_cols(p0, v0, q1, e1, e2)))
+    want = np.array(cramer(*_cols(p0, v0, q1, q1 + e1, q1 + e2)))
     got = np.array(triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, method))
     _finite(got)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
@@ -183,7 +185,7 @@ def test_triangle_hits_match_derive_cramer(rng, method):
 def test_triangle_misses_agree_with_derive_cramer(rng, method):
     cramer = _cramer()
     p0, v0, q1, e1, e2, _ = _triangle_rays(rng, inside=False)
-    want1, want2, want3 = cramer(*_cols(p0, v0, q1, e1, e2))
+    want1, want2, want3 = cramer(*_cols(p0, v0, q1, q1 + e1, q1 + e2))
     assert np.all((want2 < 0) | (want3 < 0) | (want2 + want3 > 1))
     t1, t2, t3 = triangle.triangle_hits(p0, v0, q1, q1 + e1, q1 + e2, method)
     assert np.all(t1 == np.inf) and np.all(t2 == 0) and np.all(t3 == 0)
@@ -192,17 +194,17 @@ def test_triangle_misses_agree_with_derive_cramer(rng, method):
 def test_derive_cramer_identities(rng):
     d = derived(triangle.derive_cramer)
     assert tuple(d["check"]) == (0, 0, 0)
-    s = d["symbols"]
+    S = symbols()
     # Independently: the solution satisfies the system it solves.
     t1, t2, t3 = d["solution"]
-    residual = s["p0"] + t1 * s["v0"] - (s["q1"] + t2 * s["e1"] + t3 * s["e2"])
-    assert sp.simplify(residual) == sp.zeros(3, 1)
+    residual = S.p0 + t1 * S.v0 - (S.q1 + t2 * (S.q2 - S.q1) + t3 * (S.q3 - S.q1))
+    assert residual.applyfunc(sp.cancel) == sp.zeros(3, 1)
     # The Moeller-Trumbore determinant is the system's up to sign:
     # det [v0, -e1, -e2] = v0 . (e1 x e2) = -e1 . (v0 x e2); its right side
     # s' = p0 - q1 = -s carries the other sign.
     assert sp.expand(d["det"] + d["det_mt"]) == 0
     # And numerically, Cramer and Moeller-Trumbore expressions agree.
-    args = _flat(s["p0"], s["v0"], s["q1"], s["e1"], s["e2"])
+    args = _flat(S.p0, S.v0, S.q1, S.q2, S.q3)
     x = list(rng.uniform(-3, 3, 15))
     np.testing.assert_allclose(sp.lambdify(args, list(d["mt"]))(*x),
                                sp.lambdify(args, list(d["solution"]))(*x), rtol=1e-10)
@@ -212,7 +214,8 @@ def test_derive_cramer_identities(rng):
 
 def test_reflect_matches_derive_reflection(rng):
     d = derived(reflection.derive_reflection)
-    args = _flat(d["v0"], d["n"])
+    S = symbols()
+    args = _flat(S.v0, S.n)
     formula = sp.lambdify(args, list(d["formula"]), "numpy")
     split = sp.lambdify(args, list(d["v1"]), "numpy")  # v_perp - v_par
     v = rng.normal(size=(N, 3)) * rng.uniform(0.1, 10, (N, 1))
@@ -233,7 +236,7 @@ def test_derive_reflection_identities():
     d = derived(reflection.derive_reflection)
     assert d["check_formula"] == sp.zeros(3, 1)
     assert d["check_flip"] == sp.zeros(3, 1)
-    v0, n = d["v0"], d["n"]
+    v0, n = symbols().v0, symbols().n
     # Independently: v_par is along n, v_perp is perpendicular to a unit n.
     assert sp.simplify(d["v_par"].cross(n)) == sp.zeros(3, 1)
     unit = {n[2]: sp.sqrt(1 - n[0] ** 2 - n[1] ** 2)}
@@ -254,8 +257,8 @@ def _refraction_rays(rng, eta_range=(0.4, 2.5)):
 @pytest.mark.parametrize("method", SNELL_METHODS)
 def test_snell_matches_derive_snell(rng, method):
     d = derived(refraction.derive_snell)
-    s = d["symbols"]
-    v1_expr = sp.lambdify(_flat(s["v0"], s["n"]) + [s["eta"]], list(d["v1"]), "numpy")
+    S = symbols()
+    v1_expr = sp.lambdify(_flat(S.v0, S.n) + [S.eta], list(d["v1"]), "numpy")
     v0, n, eta = _refraction_rays(rng)
     with np.errstate(invalid="ignore"):
         want = np.array(v1_expr(*_cols(v0, n), eta)).T
@@ -271,8 +274,8 @@ def test_snell_matches_derive_snell(rng, method):
 
 def test_refract_matches_derive_snell(rng):
     d = derived(refraction.derive_snell)
-    s = d["symbols"]
-    v1_expr = sp.lambdify(_flat(s["v0"], s["n"]) + [s["eta"]], list(d["v1"]), "numpy")
+    S = symbols()
+    v1_expr = sp.lambdify(_flat(S.v0, S.n) + [S.eta], list(d["v1"]), "numpy")
     v0, n, _ = _refraction_rays(rng)
     n1, n2 = rng.uniform(1, 2.4, N), rng.uniform(1, 2.4, N)
     flip = np.where(np.arange(N) % 2, -1.0, 1.0)[:, None]
@@ -294,16 +297,17 @@ def test_refract_matches_derive_snell(rng):
 
 def test_derive_snell_identities():
     d = derived(refraction.derive_snell)
-    assert d["check_snell"] == 0
+    assert d["check_snell"] == sp.zeros(3, 1)
     assert d["check_unit"] == 0
-    s = d["symbols"]
-    n1, n2 = s["n1"], s["n2"]
+    S = symbols()
+    n1, n2 = S.n1, S.n2
     assert sp.simplify(d["critical"] - n2 / n1) == 0
-    # TIR starts where cos_t = 0: at sin_i = n2 / n1.
-    assert sp.simplify(d["cos_t"].subs(sp.sin(s["theta_i"]), n2 / n1)) == 0
+    # TIR starts where cos_t = 0: at sin_i = 1 / eta (cos_i^2 = 1 - 1 / eta^2).
+    cos_t = d.steps["cos_t"].expr
+    assert sp.simplify(cos_t.subs(S.cos_i, sp.sqrt(1 - 1 / S.eta**2))) == 0
     # Independently: the 3-D formula has unit length when v0, n are unit vectors
     # and v0 . n = -cos_i.
-    v0, n, eta = s["v0"], s["n"], s["eta"]
+    v0, n, eta = S.v0, S.n, S.eta
     ci, si = sp.Rational(3, 5), sp.Rational(4, 5)  # cos_i, sin_i of a 3-4-5 ray
     subs = {n[0]: 0, n[1]: 1, n[2]: 0, v0[0]: si, v0[1]: -ci, v0[2]: 0}
     v1 = d["v1"].subs(subs)
@@ -315,10 +319,10 @@ def test_derive_snell_identities():
 
 def test_fresnel_matches_derive_fresnel(rng):
     d = derived(reflectance.derive_fresnel)
-    s = d["symbols"]
-    r_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["R"], "numpy")
-    cos_t_expr = sp.lambdify([s["cos_i"], s["n1"], s["n2"]], d["cos_t"], "numpy")
-    schlick_expr = sp.lambdify([s["cos"], s["n1"], s["n2"]], d["schlick"], "numpy")
+    S = symbols()
+    r_expr = sp.lambdify([S.cos_i, S.n1, S.n2], d["R"], "numpy")
+    cos_t_expr = sp.lambdify([S.cos_i, S.n1, S.n2], d["cos_t"], "numpy")
+    schlick_expr = sp.lambdify([S.cos, S.n1, S.n2], d["schlick"], "numpy")
     cos_i = rng.uniform(0.01, 1, N)
     n1, n2 = rng.uniform(1, 2.5, N), rng.uniform(1, 2.5, N)
     with np.errstate(invalid="ignore"):
@@ -361,8 +365,9 @@ def test_fresnel_matches_angle_form(rng):
 
 def test_derive_fresnel_identities():
     d = derived(reflectance.derive_fresnel)
-    s = d["symbols"]
-    n1, n2 = s["n1"], s["n2"]
+    S = symbols()
+    s = {"cos_i": S.cos_i, "cos": S.cos}
+    n1, n2 = S.n1, S.n2
     assert d["check_R0"] == 0
     # Independently: R at normal incidence, the Schlick curve's two ends.
     assert sp.simplify(d["R"].subs(s["cos_i"], 1) - (n1 - n2) ** 2 / (n1 + n2) ** 2) == 0
@@ -386,13 +391,13 @@ def test_schlick_error_is_measured_against_fresnel():
 # === Every identity a derivation returns is zero === #
 
 DERIVATIONS = [plane.derive_t, sphere.derive_quadratic, triangle.derive_cramer,
-               reflection.derive_reflection, refraction.derive_snell,
-               reflectance.derive_fresnel]
+               triangle.derive_watertight, reflection.derive_reflection,
+               refraction.derive_snell, reflectance.derive_fresnel]
 
 
 def _zeros(value):
     """The entries of a check: a number, a tuple or list of them, or a Matrix."""
-    if isinstance(value, (tuple, list)):
+    if isinstance(value, (tuple, list, sp.Tuple)):
         return [z for v in value for z in _zeros(v)]
     if isinstance(value, sp.MatrixBase):
         return list(value)
@@ -400,11 +405,136 @@ def _zeros(value):
 
 
 @pytest.mark.parametrize("derive", DERIVATIONS, ids=lambda f: f.__name__)
-def test_every_check_of_a_derivation_simplifies_to_zero(derive):
+def test_every_identity_of_a_derivation_is_zero(derive):
     d = derived(derive)
-    checks = {k: v for k, v in d.items() if k.startswith("check")}
-    assert checks, f"{derive.__name__} returns no identity to check"
-    for name, value in checks.items():
-        entries = _zeros(value)
-        assert entries
-        assert all(sp.simplify(z) == 0 for z in entries), (name, value)
+    assert d.identities, f"{derive.__name__} returns no identity to check"
+    for step in d.identities:
+        entries = _zeros(step.zero)
+        assert entries and step.holds, (step.name, step.zero)
+        assert all(sp.simplify(z) == 0 for z in entries), step.name
+        assert "identity holds: 0" in str(step) and step.sentence
+
+
+@pytest.mark.parametrize("derive", DERIVATIONS, ids=lambda f: f.__name__)
+def test_every_step_has_a_sentence_and_stable_text(derive):
+    d = derived(derive)
+    assert len(d) >= 3
+    for step in d:
+        assert step.sentence.strip() and step.name in d
+        text, md = str(step), step._repr_markdown_()
+        assert text.startswith(step.name + ":") and "0x" not in text
+        assert md.count("$$") == 2 and step.sentence in md
+    assert str(d) == str(derive())  # the same text every time (nbval compares it)
+
+
+# The steps each derivation promises the notebooks, by name.
+STEP_NAMES = {
+    plane.derive_t: ["equation", "t", "difference", "textbook", "check_difference", "t_origin"],
+    sphere.derive_quadratic: ["f", "equation", "a", "b", "c0", "check_expansion", "disc",
+                              "roots", "q", "stable_roots", "check_vieta", "m", "l",
+                              "disc_robust", "check_discriminant", "h", "check_near_root",
+                              "offset", "check_offset"],
+    triangle.derive_cramer: ["s", "system", "matrix", "det", "check_det", "solution", "pvec",
+                             "qvec", "det_mt", "mt", "check"],
+    reflection.derive_reflection: ["v_par", "v_perp", "check_split", "v1", "formula",
+                                   "check_formula", "check_unit", "check_flip"],
+    refraction.derive_snell: ["cos_i", "v_t", "check_tangent", "check_sin2", "u", "v0_plane",
+                              "law", "sin_t", "cos_t", "v1_plane", "check_recombine", "v1",
+                              "check_snell", "check_unit", "check_coplanar", "tir",
+                              "critical", "check_angles"],
+    reflectance.derive_fresnel: ["cos_t", "r_s", "r_p", "R_s", "R_p", "R", "R0", "check_R0",
+                                 "schlick", "check_schlick_ends"],
+}
+
+
+@pytest.mark.parametrize("derive", list(STEP_NAMES), ids=lambda f: f.__name__)
+def test_steps_are_named_in_order(derive):
+    names = derived(derive).names()
+    assert [n for n in names if n in STEP_NAMES[derive]] == STEP_NAMES[derive]
+
+
+def test_symbols_are_the_numpy_names_and_built_once():
+    S = symbols()
+    assert symbols() is S
+    assert [str(x) for x in S.p0] == ["p0_x", "p0_y", "p0_z"]
+    assert S.r.is_positive and S.eta.is_positive and S.cos_i.is_nonnegative
+    assert all(S.definitions[f] == p - c for f, p, c in zip(S.f, S.p0, S.center))
+    assert all(S.definitions[e] == q - p for e, q, p in zip(S.e2, S.q3, S.q1))
+
+
+# === Each step against independent values: closed forms, numbers, Snell's law === #
+
+def _lam(d, name, args):
+    return sp.lambdify(args, d[name], "numpy")
+
+
+def test_sphere_steps_at_random_numbers(rng):
+    d = derived(sphere.derive_quadratic)
+    S = symbols()
+    args = _flat(S.p0, S.v0, S.center) + [S.r]
+    p0, v0, center = rng.normal(size=(3, N, 3)) * 3
+    r = rng.uniform(0.5, 4, N)
+    x = _cols(p0, v0, center) + [r]
+    f = p0 - center
+    a, b, c0 = np.sum(v0 * v0, 1), 2 * np.sum(v0 * f, 1), np.sum(f * f, 1) - r * r
+    np.testing.assert_allclose(_lam(d, "a", args)(*x), a, rtol=1e-12)
+    np.testing.assert_allclose(_lam(d, "b", args)(*x), b, rtol=1e-12)
+    np.testing.assert_allclose(_lam(d, "c0", args)(*x), c0, rtol=1e-12)
+    np.testing.assert_allclose(_lam(d, "disc", args)(*x), b * b - 4 * a * c0, rtol=1e-10)
+    # The robust discriminant through the distance of the centre from the line.
+    dist2 = np.sum(np.cross(f, v0) ** 2, 1) / a
+    np.testing.assert_allclose(_lam(d, "disc_robust", args)(*x), 4 * a * (r * r - dist2),
+                               rtol=1e-9, atol=1e-9)
+    # A worked example: from (0, 0, -5) along z to the unit sphere, t = 4 and 6.
+    ex = dict(zip(args, [0, 0, -5, 0, 0, 1, 0, 0, 0, 1]))
+    assert [d["roots"][k].subs(ex) for k in (0, 1)] == [4, 6]
+    assert d["h"].subs(ex) == 1 and d["m"].subs(ex) == -5
+    assert list(d["offset"].subs(ex)) == [0, 0, -1]
+
+
+def test_snell_vector_obeys_snells_law(rng):
+    # The derived 3-D v1 against Snell's law itself: the angle it makes with -n
+    # satisfies n1 sin_i = n2 sin_t, it has unit length and lies in the plane of v0, n.
+    d = derived(refraction.derive_snell)
+    S = symbols()
+    v1 = sp.lambdify(_flat(S.v0, S.n) + [S.eta], list(d["v1"]), "numpy")
+    v0, n, _ = _refraction_rays(rng)
+    n1, n2 = rng.uniform(1, 2.4, N), rng.uniform(1, 2.4, N)
+    with np.errstate(invalid="ignore"):
+        got = np.array(v1(*_cols(v0, n), n1 / n2)).T
+    ok = np.all(np.isfinite(got), axis=1)
+    sin_i = np.linalg.norm(np.cross(v0, n), axis=1)
+    assert np.all(ok == (n1 / n2 * sin_i < 1))
+    got, v0, n, n1, n2, sin_i = got[ok], v0[ok], n[ok], n1[ok], n2[ok], sin_i[ok]
+    sin_t = np.linalg.norm(np.cross(got, n), axis=1)
+    np.testing.assert_allclose(n1 * sin_i, n2 * sin_t, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(got, axis=1), 1, rtol=1e-12)
+    np.testing.assert_allclose(np.sum(got * np.cross(v0, n), 1), 0, atol=1e-12)
+    assert np.all(np.sum(got * n, 1) < 0)  # through the surface, not back
+    # The published example: sin_i = 0.6 into glass 1.5 gives (0.4, -0.9165, 0).
+    ex = dict(zip(_flat(S.v0, S.n) + [S.eta], [0.6, -0.8, 0, 0, 1, 0, 1 / 1.5]))
+    np.testing.assert_allclose([float(x) for x in d["v1"].subs(ex)], [0.4, -0.916515, 0],
+                               atol=1e-6)
+
+
+def test_fresnel_published_numbers():
+    d = derived(reflectance.derive_fresnel)
+    S = symbols()
+    # Air to glass (1.5) head on reflects 4 %; to water (1.333) 2.04 %.
+    assert d["R0"].subs({S.n1: 1, S.n2: sp.Rational(3, 2)}) == sp.Rational(1, 25)
+    assert abs(float(d["R0"].subs({S.n1: 1, S.n2: 1.333})) - 0.0204) < 1e-4
+    # Brewster's angle tan(theta_B) = n2 / n1: r_p vanishes there.
+    cos_b = 1 / sp.sqrt(1 + sp.Rational(9, 4))
+    assert sp.simplify(d["r_p"].subs({S.n1: 1, S.n2: sp.Rational(3, 2), S.cos_i: cos_b})) == 0
+
+
+def test_plane_and_triangle_steps_at_numbers():
+    S = symbols()
+    d = derived(plane.derive_t)
+    ex = dict(zip(_flat(S.p0, S.v0, S.n, S.a), [0, 0, 2, 1, 0, -1, 0, 0, 1, 0, 0, 0]))
+    assert d["t"].subs(ex) == 2 and d["textbook"].subs(ex) == 2  # p1 = (2, 0, 0)
+    c = derived(triangle.derive_cramer)
+    ex = dict(zip(_flat(S.p0, S.v0, S.q1, S.q2, S.q3),
+                  [0.2, 0.3, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, 0, 1, 0]))
+    np.testing.assert_allclose([float(x.subs(ex)) for x in c["solution"]], [1, 0.2, 0.3])
+    np.testing.assert_allclose([float(x.subs(ex)) for x in c["mt"]], [1, 0.2, 0.3])

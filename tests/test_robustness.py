@@ -316,7 +316,7 @@ def test_robust_forms_equal_the_textbook_ones_in_exact_arithmetic():
 
     d = sphere.derive_quadratic()
     assert d["check_vieta"] == (0, 0) and d["check_discriminant"] == 0
-    assert d["check_offset"] == (0, (0, 0, 0), 0)
+    assert d["check_near_root"] == 0 and d["check_offset"] == 0
     assert triangle.derive_watertight()["check"] == (0, 0, 0)
     assert triangle.derive_cramer()["check"] == (0, 0, 0)
     assert plane.derive_t()["check_difference"] == 0
