@@ -108,7 +108,7 @@ def derive_t():
     (-n_x*p0_x - n_y*p0_y - n_z*p0_z)/(n_x*v0_x + n_y*v0_y + n_z*v0_z)
     >>> print(d.steps["check_difference"])
     check_difference: identity holds: 0
-        n_x*(a_x - p0_x) + n_y*(a_y - p0_y) + n_z*(a_z - p0_z) = -n_x*p0_x - n_y*p0_y - n_z*p0_z + d
+        n_x*(a_x - p0_x) + n_y*(a_y - p0_y) + n_z*(a_z - p0_z) = d - n_x*p0_x - n_y*p0_y - n_z*p0_z
         The numerators of the two methods are equal in exact arithmetic; in floats the difference form is exact where the textbook one cancels.
     """
     import sympy as sp
