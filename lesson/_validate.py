@@ -132,14 +132,6 @@ def broadcast(vectors=(), scalars=()):
         raise InputError(f"the shapes of {named} do not broadcast together") from None
 
 
-def same_rays(p0, v0):
-    """Check that origins and directions pair up: both (3,) or both (N, 3)."""
-    if p0.shape != v0.shape:
-        raise InputError(
-            f"p0 and v0 must have the same shape, got p0 {p0.shape} and v0 {v0.shape}"
-        )
-
-
 def _first_bad(a):
     flat = a.reshape(-1, 3)
     row = int(np.flatnonzero(~np.all(np.isfinite(flat), axis=1))[0])

@@ -4,15 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def fmt(v, digits=4):
-    """(x, y, z) to `digits` decimals, without the "-0.0000" that rounding leaves."""
-    return "(" + ", ".join(fmt_number(x, digits) for x in v) + ")"
-
-
-def fmt_number(x, digits=4):
-    s = f"{x:.{digits}f}"
-    return s.lstrip("-") if float(s) == 0 else s
+from .numbers import fmt
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,7 +28,7 @@ class Hit:
     def __repr__(self):
         bary = "" if self.barycentric is None else f", barycentric={fmt(self.barycentric)}"
         return (
-            f"Hit(t={self.t:.4f}, point={fmt(self.point)}, normal={fmt(self.normal)}, "
+            f"Hit(t={fmt(self.t)}, point={fmt(self.point)}, normal={fmt(self.normal)}, "
             f"direction={fmt(self.direction)}{bary})"
         )
 

@@ -248,15 +248,13 @@ def glass_figure(index, impact):
     """Exercise 5's panel: the ray through the glass sphere (left), R against cos_i (right)."""
     from matplotlib.figure import Figure
 
-    from .widgets import glass_path, glass_rays
+    from ..tracer.exercises import glass_path, glass_rays, glass_scene
 
     path = glass_path(index, impact)
     p0, v0 = glass_rays(impact)
     fig = Figure(figsize=(10, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    from ..tracer.surfaces import Sphere
-
-    objects = [Sphere([0, 0, 0], 1, glass=index)]
+    objects = glass_scene(index).objects
     v_last = path.directions[-1] if len(path) else v0
     keep = [draw_objects(ax, objects),
             draw_path(ax, p0, path.points, v_last, 1.5, _inside_glass(objects, p0, path.points))]
@@ -270,17 +268,16 @@ def glass_figure(index, impact):
 
 def triangles_figure(bounce=4):
     """Exercise 4: both triangles and the ray's path up to bounce `bounce`."""
-    from ..tracer.surfaces import Triangle
-    from .widgets import TRIANGLES, triangles_path
+    from ..tracer.exercises import triangles_path, triangles_scene
 
     path = triangles_path()
-    return path_figure([Triangle(*q) for q in TRIANGLES], path, upto=bounce, tail=1.5,
+    return path_figure(triangles_scene().objects, path, upto=bounce, tail=1.5,
                        title=f"bounce {int(bounce)} of {len(path)}")
 
 
 def spheres_figure(v0_x, v0_y, max_bounces=30):
     """Exercise 6: the three spheres and the ray aimed along (v0_x, v0_y, -1)."""
-    from .widgets import spheres_scene
+    from ..tracer.exercises import spheres_scene
 
     scene, p0, _, _ = spheres_scene()
     path = scene.trace(p0, [float(v0_x), float(v0_y), -1.0], max_bounces=int(max_bounces))
@@ -293,7 +290,9 @@ def spheres_figure(v0_x, v0_y, max_bounces=30):
 
 
 def _err(x):
-    return "-" if x is None else ("nan/inf" if not np.isfinite(x) else f"{x:.1e}")
+    from ..numbers import fmt_error
+
+    return fmt_error(x)
 
 
 def catalogue_table(kind):

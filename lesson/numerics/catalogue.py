@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..tracer import exercises
 from ..tracer.surfaces import Plane, Sphere, Triangle
 
 CRITICAL = float(np.arcsin(1 / 1.5))  # glass (1.5) to air
@@ -161,7 +162,7 @@ def _sphere_cases():
 
 def _triangle_cases():
     q = ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    ex4 = ([1.0, 0.0, 0.0], [5.0, 2.0, 3.0], [3.0, 5.0, 3.0])
+    ex4 = [[float(x) for x in q] for q in exercises.TRIANGLE]
     shift = 1e7
     s = 2.0**-30
     return [
@@ -394,7 +395,7 @@ def _paths(quick=False):
     mv0 /= np.linalg.norm(mv0, axis=1)[:, None]
     tris, _, _ = corner_cube()
     cp0, cv0 = corner_rays(200 if quick else 2000)
-    ex4 = [((1, 0, 0), (5, 2, 3), (3, 5, 3)), ((2, 1, 0), (7, 1, 2), (5, 5, 3))]
+    ex4 = exercises.TRIANGLES
     shift = 1e7
     # Exercise 4's ray and rays around it: each has its own exact path.
     ex_v0 = np.array([1.0, 1.0, 5.0]) + np.vstack([np.zeros(3), 0.05 * rng.uniform(

@@ -450,11 +450,9 @@ def build(quick=False, rays=None, progress=None):
 
 
 def _e(x):
-    if x is None:
-        return "-"
-    if x == float("inf"):
-        return "nan/inf"
-    return f"{x:.1e}"
+    from ..numbers import fmt_error
+
+    return fmt_error(x)
 
 
 def render(results):

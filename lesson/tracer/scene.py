@@ -47,7 +47,7 @@ import numpy as np
 
 from .. import _validate, plane, refraction, sphere, triangle
 from .._vec import dot, unit
-from ..hit import fmt
+from ..numbers import fmt
 from ..reflection import reflect_unit
 
 EVENTS = ("reflect", "refract", "tir")
