@@ -34,8 +34,7 @@ long call into C (one huge numpy operation), code that swallows the interrupt
 in several nested loops at once, code that resets SIGALRM itself, and
 `os._exit`, which ends the kernel.
 
->>> import lesson
->>> check_reflect(lambda v0, n: lesson.reflect(v0, n)).status
+>>> check_reflect(lambda v0, n: v0 - 2 * (v0 @ n) * n).status
 'correct'
 >>> check_reflect(lambda v0, n: v0).status
 'not yet'
@@ -52,533 +51,25 @@ in several nested loops at once, code that resets SIGALRM itself, and
   problem:  your reflect_dir did not return within 0.2 s on case 1: a loop that never ends, or a long sleep?
 """
 
-import copy
-import dis
-import functools
-import inspect
 import math
-import reprlib
-import signal
-import sys
-import threading
-import time
-import warnings
 from collections.abc import Iterator, Mapping, Set
-from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
-CORRECT, NOT_YET, NOT_ANSWERED = "correct", "not yet", "not answered yet"
+from ..tracer import exercises
+from .compare import _close, _compare_hit, _number, _show_hit, _unit, _vector
+from .grading import CORRECT, NOT_ANSWERED, NOT_YET, Case, Feedback, _show, _Wrong  # noqa: F401
+from .grading import run_cases as _run_cases
+from .sandbox import _Alarm  # noqa: F401  (the tests look for its handler)
 
 TIME_LIMIT = 5.0
 """Seconds a student's function may take on one case (and again to read its answer)."""
 
 
-@dataclass(frozen=True)
-class Feedback:
-    """What a check found: `status` (correct / not yet / not answered yet) and the `message`."""
-
-    status: str
-    message: str
-    case: str | None = None
-
-    def __repr__(self):
-        return self.message
-
-    def __bool__(self):
-        return self.status == CORRECT
-
-
-@dataclass(frozen=True)
-class Case:
-    """One input, its expected result, and the hint to give when the answer differs."""
-
-    label: str
-    args: dict
-    expected: object
-    hint: str
-    hard: bool = False
-    reveal: bool = True
-    extra: dict = field(default_factory=dict)
-
-
-class _Wrong(Exception):
-    """Raised by a comparison: the answer is wrong, with a description of how."""
-
-
-class _TimeUp(BaseException):
-    """Raised into the student's code when its time is up (private: nobody else raises it)."""
-
-
-_STOPS = (KeyboardInterrupt, _TimeUp)  # never caught as feedback by the helpers below
-
-
-# === Showing numbers and vectors in the messages === #
-
-
-def _num(x):
-    return np.format_float_positional(float(x), precision=6, unique=True, trim="-") \
-        if abs(float(x)) < 1e7 or float(x) == 0 else f"{float(x):.6e}"
-
-
-_REPR = reprlib.Repr()
-_REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxtuple = 60, 120, 8, 8
-
-
-def _show(x):
-    """A short, stable text form of an input or a result; never raises, whatever x is.
-
-    >>> _show([1, 2.5]), _show(1 + 2j), _show(True)
-    ('(1, 2.5)', '(1+2j)', 'True')
-    """
-    try:
-        return _short(_show_unguarded(x))
-    except _STOPS:
-        raise
-    except BaseException:
-        return f"a {type(x).__name__} that cannot be shown"
-
-
-def _show_unguarded(x):
-    if x is None:
-        return "None"
-    if isinstance(x, (bool, np.bool_)):
-        return str(bool(x))
-    if isinstance(x, (int, float, np.integer, np.floating)):
-        return _num(x)
-    if isinstance(x, (complex, np.complexfloating)):
-        return repr(complex(x))
-    if isinstance(x, (str, bytes, bytearray, Mapping, Set, Iterator)):
-        return _REPR.repr(x)
-    if hasattr(x, "objects") and hasattr(x, "trace"):
-        return f"a Scene of {len(x.objects)} objects"
-    try:
-        a = np.asarray(x)
-    except Exception:
-        a = None
-    if a is not None and a.dtype.kind in "iufc":
-        if a.ndim == 1 and a.size <= 6:
-            return "(" + ", ".join(_show(v) for v in a) + ")"
-        if a.ndim >= 2 and a.shape[-1] == 3 and a.size <= 24:
-            return "[" + ", ".join(_show(r) for r in a) + "]"
-    return _REPR.repr(x)
-
-
-def _short(s, n=120):
-    return s if len(s) <= n else s[: n - 3] + "..."
-
-
-def _show_args(args):
-    return ", ".join(f"{k} = {_show(v)}" for k, v in args.items())
-
-
-# === Running the student's code under a time limit === #
-
-
-class _Outcome(NamedTuple):
-    """What came of running some code: its value, or what it raised, or that time ran out."""
-
-    value: object = None
-    error: BaseException | None = None
-    timed_out: bool = False
-
-
-def _limit(time_limit):
-    seconds = TIME_LIMIT if time_limit is None else time_limit
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds > 0:
-        raise ValueError(f"time_limit should be a number of seconds > 0, got {seconds!r}")
-    return float(seconds)
-
-
-def _attempt(work, seconds):
-    """work() with warnings silenced, stopped after `seconds`: an _Outcome, never an exception.
-
-    Warnings from the student's code (numpy's "invalid value in sqrt") are
-    silenced: the comparison reports what came of them.
-
-    >>> _attempt(lambda: 1 / 0, 1.0).error
-    ZeroDivisionError('division by zero')
-    >>> _attempt(lambda: time.sleep(10), 0.1).timed_out
-    True
-    """
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        if math.isinf(seconds):
-            value, error, late = _call(work) + (False,)
-        elif hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread():
-            value, error, late = _Alarm(seconds).run(work)
-        else:
-            value, error, late = _run_in_thread(work, seconds)
-    if late or isinstance(error, _TimeUp):
-        return _Outcome(timed_out=True)
-    return _Outcome(value, error)
-
-
-def _call(work):
-    """(work(), None), or (None, what it raised): SystemExit, GeneratorExit... are feedback too."""
-    try:
-        return work(), None
-    except BaseException as e:
-        return None, e
-
-
-def _ours(frame):
-    return frame.f_globals is globals()
-
-
-class _Alarm:
-    """A SIGALRM timer for code running in the main thread.
-
-    At the limit, and then every `tick` seconds, the handler raises _TimeUp in
-    the code that is running (a raising handler also ends a time.sleep). Code
-    that catches it and goes on gets a line tracer too, which raises again on
-    its next line outside the `try`. Neither raises in this module's own
-    frames, so the clean-up here always runs; it restores the previous handler,
-    timer and tracer.
-    """
-
-    tick = 0.05
-
-    def __init__(self, seconds):
-        self.seconds, self.active, self.fired = seconds, False, False
-
-    def on_signal(self, signum, frame):
-        if not self.active:
-            return
-        self.fired = True
-        if frame is None or _ours(frame):
-            return  # our own code is finishing: leave it be, the next tick comes soon
-        sys.settrace(self.trace)
-        while frame is not None and not _ours(frame):
-            frame.f_trace = self.trace
-            frame = frame.f_back
-        raise _TimeUp
-
-    def trace(self, frame, event, arg):
-        if not self.active or _ours(frame):
-            return None
-        if event == "exception":  # raising here would replace it inside the student's try
-            return self.trace
-        raise _TimeUp
-
-    def run(self, work):
-        try:
-            previous = signal.signal(signal.SIGALRM, self.on_signal)
-        except ValueError:  # not the main interpreter
-            return _run_in_thread(work, self.seconds)
-        tracer, started = sys.gettrace(), time.monotonic()
-        self.active = True
-        delay, interval = signal.setitimer(signal.ITIMER_REAL, self.seconds, self.tick)
-        try:  # nothing but this module's code and C until the tracer is put back
-            value, error = _call(work)
-        finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            sys.settrace(tracer)
-            for _ in range(3):  # a signal already on its way reaches the still silent handler
-                self.active = False
-            signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
-            if delay:  # somebody else's timer was running: let it go on
-                left = delay - (time.monotonic() - started)
-                signal.setitimer(signal.ITIMER_REAL, max(left, 1e-6), interval)
-        return value, error, self.fired
-
-
-def _run_in_thread(work, seconds):
-    """work() in a daemon thread, asked to stop (an async _TimeUp) if it runs past `seconds`."""
-    box = []
-
-    def target():
-        with np.errstate(all="ignore"):  # numpy's error state is the thread's own
-            box.append(_call(work))
-
-    worker = threading.Thread(target=target, daemon=True, name="lesson.course.checks")
-    worker.start()
-    try:
-        worker.join(seconds)
-    finally:
-        if worker.is_alive():
-            _stop_thread(worker)
-    return box[0] + (False,) if box else (None, None, True)
-
-
-def _stop_thread(worker, tries=10):
-    try:
-        import ctypes
-
-        set_async_exc = ctypes.pythonapi.PyThreadState_SetAsyncExc
-    except (ImportError, AttributeError):  # not CPython: the thread runs on
-        return
-    for _ in range(tries):
-        set_async_exc(ctypes.c_ulong(worker.ident), ctypes.py_object(_TimeUp))
-        worker.join(_Alarm.tick)
-        if not worker.is_alive():
-            return
-    # It sleeps in C, or swallows the exception: it runs on. (While it is asleep with the
-    # exception pending, CPython 3.11 is slow to deliver the main thread's signals.)
-
-
-def _text(make, fallback, seconds):
-    """make() (text about the student's objects) under the time limit, else `fallback`."""
-    outcome = _attempt(make, seconds)
-    if isinstance(outcome.error, KeyboardInterrupt):
-        raise outcome.error
-    return fallback if outcome.error is not None or outcome.timed_out else outcome.value
-
-
-def _raised(e):
-    text = str(e)
-    return type(e).__name__ + (f": {_short(text, 200)}" if text else "")
-
-
-# === The student's function: its signature, and the untouched stub === #
-
-
-def _signature_problem(name, fn, params):
-    """A message if fn cannot be called with len(params) positional arguments, else None."""
-    try:
-        sig = inspect.signature(fn)
-    except (TypeError, ValueError):  # a builtin, or no signature to read: just call it
-        return None
-    try:
-        sig.bind(*params)
-    except TypeError:
-        return (f"not yet: {name} should take ({', '.join(params)}), in that order; "
-                f"yours takes {_short(str(sig))}.")
-    return None
-
-
-def _code(fn):
-    """The code object of fn's own body (through decorators and partials), or None."""
-    for _ in range(10):
-        fn = inspect.unwrap(fn)
-        if isinstance(fn, functools.partial):
-            fn = fn.func
-        elif inspect.ismethod(fn):
-            fn = fn.__func__
-        else:
-            break
-    code = getattr(fn, "__code__", None)
-    if code is None and not inspect.isroutine(fn):
-        code = getattr(getattr(type(fn), "__call__", None), "__code__", None)
-    return code if inspect.iscode(code) else None
-
-
-_STUB_OPS = {"RESUME", "NOP", "CACHE", "EXTENDED_ARG", "COPY_FREE_VARS", "MAKE_CELL",
-             "LOAD_GLOBAL", "LOAD_NAME", "LOAD_CONST", "PUSH_NULL", "PRECALL", "CALL",
-             "CALL_FUNCTION", "KW_NAMES", "RAISE_VARARGS"}
-
-
-def _only_raises(code):
-    """Whether the body of `code` is just `raise NotImplementedError(...)`.
-
-    >>> def stub(p0, v0, n):
-    ...     "A docstring."
-    ...     raise NotImplementedError("your code here")
-    >>> def started(p0, v0, n):
-    ...     t = 1
-    ...     raise NotImplementedError("your code here")
-    >>> _only_raises(stub.__code__), _only_raises(started.__code__)
-    (True, False)
-    """
-    for ins in dis.get_instructions(code):
-        if ins.opname == "RAISE_VARARGS":
-            return True
-        if ins.opname not in _STUB_OPS or (ins.opname in ("LOAD_GLOBAL", "LOAD_NAME")
-                                           and ins.argval != "NotImplementedError"):
-            return False
-    return False
-
-
-def _is_stub(code, error):
-    """Whether `error` is the untouched stub's NotImplementedError, raised by its own body."""
-    if not isinstance(error, NotImplementedError) or code is None:
-        return False
-    tb = error.__traceback__
-    while tb is not None and tb.tb_next is not None:
-        tb = tb.tb_next
-    return tb is not None and tb.tb_frame.f_code is code and _only_raises(code)
-
-
-def _inspect(name, fn, params):
-    """(signature problem or None, fn's code or None)."""
-    return _signature_problem(name, fn, params), _code(fn)
-
-
-# === Running the cases === #
-
-
 def run_cases(name, fn, cases, compare, show_expected=_show, time_limit=None):
-    """Run `fn` on every case; the first failure (or the stub) decides the feedback.
-
-    `fn` is called positionally, in the order of the case's args, on copies of
-    them; each call, and the reading of its answer, gets `time_limit` seconds
-    (default TIME_LIMIT).
-    """
-    seconds = _limit(time_limit)
-    if fn is None:
-        return _not_answered(name)
-    if not callable(fn):
-        shown = _text(lambda: _show(fn), f"a {type(fn).__name__}", seconds)
-        return Feedback(NOT_YET, f"not yet: {name} should be a function, got {shown}.")
-    params = list(cases[0].args)
-    problem, code = _text(lambda: _inspect(name, fn, params), (None, None), seconds)
-    if problem:
-        return Feedback(NOT_YET, problem)
-    for k, case in enumerate(cases, 1):
-        where = f"case {k} of {len(cases)} ({case.label}{', a hard case' if case.hard else ''})"
-        try:
-            feedback = _run_case(name, fn, code, case, k, where, compare, show_expected, seconds)
-        except KeyboardInterrupt:
-            raise KeyboardInterrupt(f"the check of {name} was stopped during {where}; "
-                                    f"input: {_show_args(case.args)}") from None
-        if feedback is not None:
-            return feedback
-    n_hard = sum(c.hard for c in cases)
-    return Feedback(CORRECT, f"correct: {name} passes all {len(cases)} cases "
-                             f"({len(cases) - n_hard} ordinary, {n_hard} hard).")
-
-
-def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
-    """None if fn passes the case, else the Feedback."""
-    args = [copy.deepcopy(v) for v in case.args.values()]  # the student may change them
-    called = _attempt(lambda: fn(*args), seconds)
-    if isinstance(called.error, KeyboardInterrupt):
-        raise called.error
-    if called.timed_out:
-        problem = (f"your {name} did not return within {_num(seconds)} s on case {k}: "
-                   "a loop that never ends, or a long sleep?")
-    elif called.error is not None:
-        if k == 1 and _is_stub(code, called.error):
-            return _not_answered(name)
-        error = called.error
-        detail = _text(lambda: _short(str(error), 200), "", seconds)
-        problem = f"your {name} raised {type(error).__name__} on case {k}" + \
-            (f": {detail}" if detail else "")
-    else:
-        got = called.value
-        checked = _attempt(lambda: compare(got, case), seconds)
-        if checked.error is None and not checked.timed_out:
-            return None
-        if isinstance(checked.error, KeyboardInterrupt):
-            raise checked.error
-        if isinstance(checked.error, _Wrong):
-            problem = str(checked.error)
-        else:  # an answer of a kind the comparison cannot even read, or that takes for ever
-            why = (f"reading it took more than {_num(seconds)} s" if checked.timed_out
-                   else _text(lambda: _raised(checked.error), type(checked.error).__name__,
-                              seconds))
-            shown = _text(lambda: _show(got), f"a {type(got).__name__}", seconds)
-            problem = f"could not read the answer {shown} ({why})"
-    return _not_yet(where, case, problem, show_expected)
-
-
-def _not_answered(name):
-    return Feedback(NOT_ANSWERED, f"not answered yet: {name} is still the stub. Write it, "
-                                  "run its cell, then run this check again.")
-
-
-def _not_yet(where, case, problem, show_expected):
-    lines = [f"not yet: {where}", f"  input:    {_show_args(case.args)}"]
-    if case.reveal:
-        lines.append(f"  expected: {show_expected(case.expected)}")
-    lines += [f"  problem:  {problem}", f"  hint:     {case.hint}"]
-    return Feedback(NOT_YET, "\n".join(lines), case.label)
-
-
-# === Comparing results === #
-
-
-def _reals(x, what, size):
-    """x as a float array of `size` numbers, refusing what only looks like numbers.
-
-    Complex numbers (even with a zero imaginary part), True/False, text and
-    iterators are wrong answers here, not numbers to convert.
-
-    >>> _reals([1, 2, 3], "v1", 3)
-    array([1., 2., 3.])
-    >>> _reals(np.array([1, 0, 0]) + 0j, "v1", 3)
-    Traceback (most recent call last):
-    lesson.course.checks._Wrong: v1 should be real numbers, not complex: got ((1+0j), 0j, 0j)
-    """
-    numbers = "a number" if size == 1 else f"{size} numbers"
-    if isinstance(x, (str, bytes, bytearray, Mapping, Set, Iterator)):
-        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}")
-    items = list(x) if isinstance(x, (list, tuple)) and len(x) <= size else [x]
-    for item in items:  # numpy would quietly turn True into 1.0
-        if isinstance(item, (bool, np.bool_)):
-            raise _Wrong(f"{what} should be {numbers}, not True/False: got {_show(x)}")
-    try:
-        a = np.asarray(x)
-    except Exception:
-        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}") from None
-    if a.size != size or (size > 1 and a.shape != (size,)):
-        raise _Wrong(f"{what} should be {numbers}, got shape {a.shape}")
-    for item in (a.ravel().tolist() if a.dtype.kind == "O" else [a.ravel()[0]]):
-        if isinstance(item, (complex, np.complexfloating)) or a.dtype.kind == "c":
-            raise _Wrong(f"{what} should be real numbers, not complex: got {_show(x)}")
-        if isinstance(item, (bool, np.bool_)):
-            raise _Wrong(f"{what} should be {numbers}, not True/False: got {_show(x)}")
-    if a.dtype.kind not in "iufO":
-        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}")
-    try:
-        a = a.astype(float).reshape(size)
-    except (TypeError, ValueError):
-        raise _Wrong(f"{what} should be {numbers}, got {_show(x)}") from None
-    if not np.all(np.isfinite(a)):
-        raise _Wrong(f"{what} is not finite: {_show(a if size > 1 else a[0])}")
-    return a
-
-
-def _vector(x, what):
-    return _reals(x, what, 3)
-
-
-def _number(x, what):
-    return float(_reals(x, what, 1)[0])
-
-
-def _close(got, want, what, atol, rtol=1e-9):
-    if not np.all(np.abs(np.asarray(got) - np.asarray(want)) <= atol + rtol * np.abs(want)):
-        raise _Wrong(f"{what} = {_show(got)} is off")
-
-
-def _hit_triple(got):
-    """(t, p1, v1) from a tuple/list of three, or from a Hit-like object."""
-    if all(hasattr(got, a) for a in ("t", "point", "direction")):
-        got = (got.t, got.point, got.direction)
-    if not isinstance(got, (tuple, list)) or len(got) != 3:
-        raise _Wrong(f"return None for a miss, or the three values (t, p1, v1); "
-                     f"got {_show(got)}")
-    return _number(got[0], "t"), _vector(got[1], "p1"), _vector(got[2], "v1")
-
-
-def _show_hit(h):
-    if h is None:
-        return "None (a miss)"
-    return f"t = {_num(h.t)}, p1 = {_show(h.point)}, v1 = {_show(h.direction)}"
-
-
-def _compare_hit(got, case):
-    want = case.expected
-    if want is None:
-        if got is not None:
-            raise _Wrong("the ray misses here, so the answer is None; got a hit")
-        return
-    if got is None:
-        if case.extra.get("miss_ok"):
-            return
-        raise _Wrong("the ray hits here, but your function returned None (a miss)")
-    t, p1, v1 = _hit_triple(got)
-    atol = case.extra.get("atol", 1e-9)
-    _close(t, want.t, "t", atol)
-    _close(p1, want.point, "p1", atol)
-    _close(v1, want.direction, "v1", atol)
-
-
-def _unit(v):
-    v = np.asarray(v, dtype=float)
-    return v / np.linalg.norm(v)
+    """`lesson.course.grading.run_cases`, the time limit `TIME_LIMIT` unless given (read at each call)."""
+    return _run_cases(name, fn, cases, compare, show_expected,
+                      time_limit=TIME_LIMIT if time_limit is None else time_limit)
 
 
 # === Exercise 1: the plane, and the mirror === #
@@ -619,9 +110,8 @@ def plane_cases():
 def check_plane(hit_plane, *, time_limit=None):
     """Check `hit_plane(p0, v0, n)`: None for a miss, else (t, p1, v1) (or a lesson.Hit).
 
-    >>> import lesson
-    >>> check_plane(lesson.intersect_plane).status
-    'correct'
+    >>> check_plane(lambda p0, v0, n: None).status
+    'not yet'
     """
     return run_cases("hit_plane", hit_plane, plane_cases(), _compare_hit, _show_hit,
                      time_limit=time_limit)
@@ -702,9 +192,8 @@ def sphere_cases():
 def check_sphere(hit_sphere, *, time_limit=None):
     """Check `hit_sphere(p0, v0, r)` for the sphere of radius r about the origin.
 
-    >>> import lesson
-    >>> check_sphere(lambda p0, v0, r: lesson.intersect_sphere(p0, v0, r)).status
-    'correct'
+    >>> print(check_sphere(lambda p0, v0, r: None).message.splitlines()[0])
+    not yet: case 1 of 9 (ordinary)
     """
     return run_cases("hit_sphere", hit_sphere, sphere_cases(), _compare_hit, _show_hit,
                      time_limit=time_limit)
@@ -722,8 +211,7 @@ def triangle_cases():
     raw = [
         ("ordinary", (0.2, 0.3, 1), (0, 0, -1), unit_tri, False,
          "solve p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1) for t1, t2, t3."),
-        ("exercise 4's first triangle", (1, 0, -2), (1, 1, 5),
-         ((1, 0, 0), (5, 2, 3), (3, 5, 3)), False,
+        ("exercise 4's first triangle", exercises.P0, exercises.V0, exercises.TRIANGLE, False,
          "the normal is (q2 - q1) x (q3 - q1), divided by its length."),
         ("outside the triangle", (0.8, 0.8, 1), (0, 0, -1), unit_tri, False,
          "the plane is hit, but t2 + t3 > 1: outside the triangle, a miss."),
@@ -755,9 +243,8 @@ def triangle_cases():
 def check_triangle(hit_triangle, *, time_limit=None):
     """Check `hit_triangle(p0, v0, q1, q2, q3)`: None for a miss, else (t, p1, v1).
 
-    >>> import lesson
-    >>> check_triangle(lesson.intersect_triangle).status
-    'correct'
+    >>> check_triangle(lambda p0, v0, q1, q2, q3: None).status
+    'not yet'
     """
     return run_cases("hit_triangle", hit_triangle, triangle_cases(), _compare_hit, _show_hit,
                      time_limit=time_limit)
@@ -767,33 +254,32 @@ def check_triangle(hit_triangle, *, time_limit=None):
 
 
 def bounce_cases():
-    """Scenes of mirror triangles, with the order lesson.Scene finds them hit (from 1)."""
-    from ..tracer.scene import Scene
-    from ..tracer.surfaces import Triangle
-
-    ex4 = [((1, 0, 0), (5, 2, 3), (3, 5, 3)), ((2, 1, 0), (7, 1, 2), (5, 5, 3))]
+    """Scenes of mirror triangles, with the triangles hit in order (from 1), worked out by hand."""
+    ex4, p0, v0 = exercises.TRIANGLES, exercises.P0, exercises.V0
     floor_ceiling = [((-1, -1, 0), (20, -1, 0), (-1, 20, 0)),
                      ((-1, -1, 1), (-1, 20, 1), (20, -1, 1))]
     corner = [((0, 0, 0), (4, 0, 0), (0, 4, 0)), ((0, 0, 0), (0, 4, 0), (0, 0, 4))]
     raw = [
-        ("exercise 4", ex4, (1, 0, -2), (1, 1, 5), False, False,
+        ("exercise 4", ex4, p0, v0, list(exercises.PUBLISHED_TRIANGLES), False, False,
          "from each hit point, look for the nearest triangle ahead along the reflected "
          "direction; stop when none is hit."),
-        ("two parallel mirrors", floor_ceiling, (0.1, 0.1, 0.5), (1, 0.3, -1), False, True,
+        # Hit k is at (x, y) = (0.6, 0.25) + (k - 1) (1, 0.3), inside while x + y <= 19: 14 hits.
+        ("two parallel mirrors", floor_ceiling, (0.1, 0.1, 0.5), (1, 0.3, -1), [1, 2] * 7,
+         False, True,
          "between two mirrors the ray goes back and forth until it leaves past an edge."),
-        ("a ray that misses", ex4, (1, 0, -2), (-1, 0, 0), False, True,
+        ("a ray that misses", ex4, p0, (-1, 0, 0), [], False, True,
          "no triangle ahead: an empty list."),
-        ("a corner of two mirrors", corner, (1, 1, 1), (-1, -0.2, -0.5), True, True,
+        # The wall x = 0 at (0, 0.8, 0.5), the floor at (1, 0.6, 0), then away from both.
+        ("a corner of two mirrors", corner, (1, 1, 1), (-1, -0.2, -0.5), [2, 1], True, True,
          "after a bounce the hit point is rounded and may lie just behind the mirror: the "
          "next search can find the same triangle again at t ~ 1e-16. A flat mirror cannot "
          "be hit twice in a row, so leave out the one just hit."),
     ]
     cases = []
-    for label, tris, p0, v0, hard, reveal, hint in raw:
-        path = Scene([Triangle(*q) for q in tris]).trace(p0, v0)
+    for label, tris, p0, v0, want, hard, reveal, hint in raw:
         args = {"triangles": [tuple(np.array(q, float) for q in t) for t in tris],
                 "p0": np.array(p0, float), "v0": _unit(v0)}
-        cases.append(Case(label, args, [int(h) + 1 for h in path.hits], hint, hard, reveal))
+        cases.append(Case(label, args, want, hint, hard, reveal))
     return cases
 
 
@@ -808,7 +294,7 @@ def _triangle_numbers(got, n):
     [1, 2, 1]
     >>> _triangle_numbers(iter([1, 2]), 2)
     Traceback (most recent call last):
-    lesson.course.checks._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
+    lesson.course.grading._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
     """
     if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
         raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
@@ -886,9 +372,8 @@ def refraction_cases():
 def check_refract(refract_dir, *, time_limit=None):
     """Check `refract_dir(v0, n, eta)` -> the unit refracted v1, or None on total internal reflection.
 
-    >>> from lesson.refraction import snell
-    >>> check_refract(lambda v0, n, eta: None if snell(v0, n, eta)[1] else snell(v0, n, eta)[0]).status
-    'correct'
+    >>> check_refract(lambda v0, n, eta: v0).status  # straight on: right only along the normal
+    'not yet'
     """
     def compare(got, case):
         if case.expected is None:
@@ -906,9 +391,8 @@ def check_refract(refract_dir, *, time_limit=None):
 def check_schlick(schlick_R, *, time_limit=None):
     """Check `schlick_R(cos_i, n1, n2)` -> Schlick's reflectance, 1 on total internal reflection.
 
-    >>> import lesson
-    >>> check_schlick(lesson.schlick).status
-    'correct'
+    >>> check_schlick(lambda cos_i, n1, n2: ((n1 - n2) / (n1 + n2)) ** 2).status  # R0 alone
+    'not yet'
     """
     from ..reflectance import schlick
 
@@ -937,9 +421,8 @@ def aim_scenes():
     """(label, scene, p0, hint, hard) for the aim search: exercise 6's spheres and two more."""
     from ..tracer.scene import Scene
     from ..tracer.surfaces import Sphere
-    from .widgets import spheres_scene
 
-    ex6, p0, _, _ = spheres_scene()
+    ex6, p0, _, _ = exercises.spheres_scene()
     pair = Scene([Sphere([-1.05, 0, 0], 1), Sphere([1.05, 0, 0], 1)])
     trio = Scene([Sphere([-1.1, 0, 0], 1), Sphere([1.1, 0, 0], 1), Sphere([0, 1.8, 0], 1)])
     return [("exercise 6's three spheres", ex6, p0,
@@ -957,7 +440,7 @@ def check_aim(find_aim, min_each=2, *, time_limit=None):
     """Check `find_aim(scene, p0)` -> a direction v0 off which the ray hits every sphere
     at least `min_each` times (traced by lesson.Scene, up to 100 bounces).
 
-    >>> from lesson.course.widgets import search_aim
+    >>> from lesson.course.readouts import search_aim
     >>> check_aim(lambda scene, p0: (*search_aim(scene, p0)[:2], -1.0)).status
     'correct'
     """
