@@ -1,22 +1,22 @@
 """The self-checks: right answers pass, wrong ones get "not yet", stubs "not answered yet".
 
 The right answers are the solution notebooks' own code (taken from
-solutions/*.ipynb, so the notebooks and the checks cannot drift apart) and
-lesson's functions; the wrong ones are the mistakes students make: wrong
+solutions/*.ipynb, so the notebooks and the checks cannot drift apart) and a
+short solution written here, independently of lesson (`hand_*`); the wrong ones are the mistakes students make: wrong
 formulas, the naive numerics the notebooks warn about, wrong types and shapes,
 exceptions.
 """
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import lesson
 from lesson.course import checks
-from lesson.refraction import snell
-from lesson.course.widgets import search_aim
+from lesson.course.readouts import search_aim
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -42,6 +42,64 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
+# === A short solution of each exercise, written without lesson === #
+
+def _mirror(v0, n):
+    return v0 - 2 * (v0 @ n) * n
+
+
+def hand_plane(p0, v0, n):
+    if v0 @ n == 0:
+        return None
+    t = -(p0 @ n) / (v0 @ n)
+    return (t, p0 + t * v0, _mirror(v0, n)) if t > 0 else None
+
+
+def hand_sphere(p0, v0, r):
+    b = p0 @ v0
+    closest = p0 - b * v0
+    d = r * r - closest @ closest  # the discriminant / 4, from the closest approach
+    if d < 0:
+        return None
+    ts = [t for t in (-b - np.sqrt(d), -b + np.sqrt(d)) if t > 0]
+    if not ts:
+        return None
+    p1 = p0 + ts[0] * v0
+    return ts[0], p1, _mirror(v0, p1 / r)
+
+
+def hand_triangle(p0, v0, q1, q2, q3):
+    m = np.column_stack([v0, q1 - q2, q1 - q3])
+    if np.linalg.det(m) == 0:
+        return None
+    t1, t2, t3 = np.linalg.solve(m, q1 - p0)
+    if t1 <= 0 or min(t2, t3, 1 - t2 - t3) < -1e-12:
+        return None
+    return t1, p0 + t1 * v0, _mirror(v0, _unit(np.cross(q2 - q1, q3 - q1)))
+
+
+def hand_refract(v0, n, eta):
+    cos_i = -(v0 @ n)
+    k = 1 - eta**2 * (1 - cos_i**2)
+    return None if k < 0 else eta * v0 + (eta * cos_i - np.sqrt(k)) * n
+
+
+def test_hand_written_solutions_pass():
+    for check, right in [(checks.check_plane, hand_plane), (checks.check_reflect, _mirror),
+                         (checks.check_sphere, hand_sphere),
+                         (checks.check_triangle, hand_triangle),
+                         (checks.check_refract, hand_refract)]:
+        feedback = check(right)
+        assert feedback.status == "correct", feedback.message
+
+
+def test_exercise4_is_graded_against_the_published_answer():
+    from lesson.tracer import exercises
+
+    ex4 = checks.bounce_cases()[0]
+    assert ex4.expected == [1, 2, 1, 2] == list(exercises.PUBLISHED_TRIANGLES)
+
+
 # === Exercise 1 === #
 
 def plane_forgetting_the_sign(p0, v0, n):
@@ -62,9 +120,11 @@ def plane_reflection_sign_wrong(p0, v0, n):
 
 @pytest.mark.parametrize("right", [
     solution("01_ray_plane", "hit_plane"),
-    lesson.intersect_plane,
-    lambda p0, v0, n: (lambda h: None if h is None else (h.t, list(h.point), tuple(h.direction)))(
-        lesson.intersect_plane(p0, v0, n)),
+    hand_plane,
+    lambda p0, v0, n: (lambda h: None if h is None else (h[0], list(h[1]), tuple(h[2])))(
+        hand_plane(p0, v0, n)),
+    lambda p0, v0, n: (lambda h: None if h is None else  # an object with a Hit's fields
+                       SimpleNamespace(t=h[0], point=h[1], direction=h[2]))(hand_plane(p0, v0, n)),
 ])
 def test_check_plane_correct(right):
     feedback = checks.check_plane(right)
@@ -158,8 +218,6 @@ def sphere_smaller_root_always(p0, v0, r):
 
 def test_check_sphere():
     assert checks.check_sphere(solution("02_ray_sphere", "hit_sphere")).status == "correct"
-    assert checks.check_sphere(
-        lambda p0, v0, r: lesson.intersect_sphere(p0, v0, r)).status == "correct"
     textbook = checks.check_sphere(sphere_textbook)
     assert textbook.status == "not yet" and textbook.case == "far, small sphere"
     assert "closest approach" in textbook.message
@@ -192,7 +250,6 @@ def triangle_strict_edges(p0, v0, q1, q2, q3):
 
 def test_check_triangle():
     assert checks.check_triangle(solution("03_ray_triangle", "hit_triangle")).status == "correct"
-    assert checks.check_triangle(lesson.intersect_triangle).status == "correct"
     mt = checks.check_triangle(triangle_mt_epsilon)
     assert mt.status == "not yet" and mt.case == "a tiny triangle"
     solve = checks.check_triangle(triangle_solve_raises)
@@ -248,9 +305,6 @@ def refract_eta_upside_down(v0, n, eta):
 
 def test_check_refract():
     assert checks.check_refract(solution("05_glass_sphere", "refract_dir")).status == "correct"
-    assert checks.check_refract(
-        lambda v0, n, eta: None if snell(v0, n, eta)[1] else snell(v0, n, eta)[0]
-    ).status == "correct"
     tir = checks.check_refract(refract_ignoring_tir)
     assert tir.status == "not yet" and tir.case == "total internal reflection"
     assert checks.check_refract(refract_eta_upside_down).status == "not yet"
@@ -263,7 +317,6 @@ def schlick_with_cos_i(cos_i, n1, n2):
 
 def test_check_schlick():
     assert checks.check_schlick(solution("05_glass_sphere", "schlick_R")).status == "correct"
-    assert checks.check_schlick(lesson.schlick).status == "correct"
     naive = checks.check_schlick(schlick_with_cos_i)
     assert naive.status == "not yet" and naive.case == "from glass into air"
     assert "cos_t" in naive.message

@@ -19,15 +19,14 @@ import pytest
 sp = pytest.importorskip("sympy")
 
 import lesson  # noqa: E402
+from lesson.numbers import fmt  # noqa: E402
+from lesson.tracer import exercises  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TRIANGLES = [((1, 0, 0), (5, 2, 3), (3, 5, 3)), ((2, 1, 0), (7, 1, 2), (5, 5, 3))]
-P0, V0 = (1, 0, -2), (1, 1, 5)
-# The answer printed under exercise 4 on the course sheet.
-PUBLISHED_POINTS = ["(1.4923, 0.4923, 0.4615)", "(2.5123, 1.2545, 0.3194)",
-                    "(3.1136, 1.4635, 1.7377)", "(4.9030, 2.4066, 1.7942)"]
-PUBLISHED_DIRECTIONS = ["(0.7961, 0.5949, -0.1109)", "(0.3868, 0.1344, 0.9123)",
-                        "(0.8843, 0.4661, 0.0279)", "(0.5698, 0.1123, 0.8140)"]
+TRIANGLES, P0, V0 = exercises.TRIANGLES, exercises.P0, exercises.V0
+# The answer printed under exercise 4 on the course sheet, as the sheet prints it.
+PUBLISHED_POINTS = [fmt(p) for p in exercises.PUBLISHED_POINTS]
+PUBLISHED_DIRECTIONS = [fmt(v) for v in exercises.PUBLISHED_DIRECTIONS]
 
 
 # === An exact tracer for mirror triangles, in sympy Rationals === #
@@ -134,8 +133,8 @@ def test_trace_reproduces_published_table_to_4_decimals():
     path = exercise4_scene().trace(P0, V0)
     assert len(path) == 4
     assert path.hits.tolist() == [0, 1, 0, 1]
-    assert [lesson.hit.fmt(p) for p in path.points] == PUBLISHED_POINTS
-    assert [lesson.hit.fmt(v) for v in path.directions] == PUBLISHED_DIRECTIONS
+    assert [fmt(p) for p in path.points] == PUBLISHED_POINTS
+    assert [fmt(v) for v in path.directions] == PUBLISHED_DIRECTIONS
 
 
 def test_trace_many_matches_exact_solution(exact):
@@ -267,3 +266,10 @@ def test_cli_json_of_another_scene_matches_exact_solution(tmp_path):
     assert np.all(np.isfinite(got_p))
     np.testing.assert_allclose(got_p, points, rtol=0, atol=1e-12 * np.max(np.abs(points)))
     np.testing.assert_allclose([e["direction"] for e in events], dirs, rtol=0, atol=1e-12)
+
+
+def test_the_shipped_scene_file_is_the_exercise():
+    data = json.loads((ROOT / "lesson" / "examples" / "exercise4.json").read_text())
+    assert [tuple(tuple(o[q]) for q in ("q1", "q2", "q3")) for o in data["objects"]] == \
+        list(TRIANGLES)
+    assert (tuple(data["ray"]["p0"]), tuple(data["ray"]["v0"])) == (P0, V0)

@@ -15,6 +15,7 @@ import pytest
 import lesson
 from lesson import _validate, sphere, triangle
 from lesson.numerics import reference
+from lesson.tracer import exercises
 from lesson.plane import plane_t
 
 # 2**k spans 1e-298 ... 1e298 in float64, 1e-36 ... 1e36 in float32.
@@ -249,8 +250,7 @@ def test_refract_index_ratio_beyond_range():
 # subnormal below these scales and then not exactly 2**k times itself.
 SCENE_CASES = [(dt, k) for dt, k in CASES if k >= (-950 if dt == np.float64 else -90)]
 SCENE_IDS = [f"{dt.__name__}-2^{k}" for dt, k in SCENE_CASES]
-EX4 = [((1, 0, 0), (5, 2, 3), (3, 5, 3)), ((2, 1, 0), (7, 1, 2), (5, 5, 3))]
-EX4_P0, EX4_V0 = (1, 0, -2), (1, 1, 5)
+EX4, EX4_P0, EX4_V0 = exercises.TRIANGLES, exercises.P0, exercises.V0
 
 
 def ex4_scene(k, spawn="exclude"):

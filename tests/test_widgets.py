@@ -14,6 +14,7 @@ import pytest
 
 import lesson
 from lesson.course import widgets
+from lesson.tracer import exercises
 
 NUMBER = r"-?\d+\.\d{4}"
 VECTOR = rf"\({NUMBER}(, {NUMBER})+\)"
@@ -96,17 +97,14 @@ def test_triangle_readout_miss():
     assert widgets.triangle_readout(0.5, 5.0) == "miss: the ray does not meet the triangle"
 
 
-PUBLISHED = [((1.4923, 0.4923, 0.4615), (0.7961, 0.5949, -0.1109)),
-             ((2.5123, 1.2545, 0.3194), (0.3868, 0.1344, 0.9123)),
-             ((3.1136, 1.4635, 1.7377), (0.8843, 0.4661, 0.0279)),
-             ((4.9030, 2.4066, 1.7942), (0.5698, 0.1123, 0.8140))]
+PUBLISHED = list(zip(exercises.PUBLISHED_POINTS, exercises.PUBLISHED_DIRECTIONS))
 
 
 @pytest.mark.parametrize("bounce", [1, 2, 3])
 def test_triangles_readout_is_the_published_table(bounce):
     r = parse(widgets.triangles_readout(bounce))
     assert r["bounce"] == str(bounce)
-    assert r["triangle"] == str([1, 2, 1, 2][bounce - 1])
+    assert r["triangle"] == str(exercises.PUBLISHED_TRIANGLES[bounce - 1])
     point, direction = PUBLISHED[bounce - 1]
     assert np.array_equal(r[f"p{bounce}"], point)
     assert np.array_equal(r[f"v{bounce}"], direction)
