@@ -51,13 +51,10 @@ in several nested loops at once, code that resets SIGALRM itself, and
   problem:  your reflect_dir did not return within 0.2 s on case 1: a loop that never ends, or a long sleep?
 """
 
-import math
-from collections.abc import Iterator, Mapping, Set
-
 import numpy as np
 
 from ..tracer import exercises
-from .compare import _close, _compare_hit, _number, _show_hit, _unit, _vector
+from .compare import _close, _compare_hit, _number, _show_hit, _triangle_numbers, _unit, _vector
 from .grading import CORRECT, NOT_ANSWERED, NOT_YET, Case, Feedback, _show, _Wrong  # noqa: F401
 from .grading import run_cases as _run_cases
 from .sandbox import _Alarm  # noqa: F401  (the tests look for its handler)
@@ -281,37 +278,6 @@ def bounce_cases():
                 "p0": np.array(p0, float), "v0": _unit(v0)}
         cases.append(Case(label, args, want, hint, hard, reveal))
     return cases
-
-
-def _triangle_numbers(got, n):
-    """The answer as a list of whole numbers, read no further than n + 1 of them (more
-    than n is wrong already).
-
-    A list, a tuple or a 1-d numpy array; text, dicts, sets and generators are
-    refused unread (a generator may never end).
-
-    >>> _triangle_numbers((1, 2.0, np.int64(1)), 3)
-    [1, 2, 1]
-    >>> _triangle_numbers(iter([1, 2]), 2)
-    Traceback (most recent call last):
-    lesson.course.grading._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
-    """
-    if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
-        raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
-                     "(make a list of the triangle numbers)")
-    if isinstance(got, np.ndarray) and got.ndim == 1:
-        got = got.tolist() if got.size <= n + 1 else got[: n + 1].tolist() + [0]
-    if not isinstance(got, (list, tuple)):
-        raise _Wrong(f"return a list of triangle numbers such as [1, 2], got {_show(got)}")
-    seq = []
-    for x in got[: n + 1]:
-        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer,
-                                                                  np.floating)):
-            raise _Wrong(f"triangle numbers are whole numbers, got {_show(x)}")
-        if not (math.isfinite(x) and float(x) == int(x)):
-            raise _Wrong("triangle numbers are whole numbers")
-        seq.append(int(x))
-    return seq
 
 
 def check_bounces(bounce_sequence, *, time_limit=None):

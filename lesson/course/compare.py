@@ -7,6 +7,7 @@ answers, never numbers to convert.
 >>> _close(_vector([0, 0, 1.0], "v1"), np.array([0, 0, 1.0]), "v1", 1e-12)
 """
 
+import math
 from collections.abc import Iterator, Mapping, Set
 
 import numpy as np
@@ -104,3 +105,34 @@ def _compare_hit(got, case):
 def _unit(v):
     v = np.asarray(v, dtype=float)
     return v / np.linalg.norm(v)
+
+
+def _triangle_numbers(got, n):
+    """The answer as a list of whole numbers, read no further than n + 1 of them (more
+    than n is wrong already).
+
+    A list, a tuple or a 1-d numpy array; text, dicts, sets and generators are
+    refused unread (a generator may never end).
+
+    >>> _triangle_numbers((1, 2.0, np.int64(1)), 3)
+    [1, 2, 1]
+    >>> _triangle_numbers(iter([1, 2]), 2)
+    Traceback (most recent call last):
+    lesson.course.grading._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
+    """
+    if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
+        raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
+                     "(make a list of the triangle numbers)")
+    if isinstance(got, np.ndarray) and got.ndim == 1:
+        got = got.tolist() if got.size <= n + 1 else got[: n + 1].tolist() + [0]
+    if not isinstance(got, (list, tuple)):
+        raise _Wrong(f"return a list of triangle numbers such as [1, 2], got {_show(got)}")
+    seq = []
+    for x in got[: n + 1]:
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer,
+                                                                  np.floating)):
+            raise _Wrong(f"triangle numbers are whole numbers, got {_show(x)}")
+        if not (math.isfinite(x) and float(x) == int(x)):
+            raise _Wrong("triangle numbers are whole numbers")
+        seq.append(int(x))
+    return seq
