@@ -8,19 +8,12 @@ text tables of the notebooks' "where it breaks" sections (`catalogue_table`,
 import numpy as np
 
 from .. import triangle
+from ..numbers import fmt_error
 from ..tracer.scene import SPAWN
 from . import catalogue, report
 
 
 # === The Markdown report === #
-
-def _e(x):
-    if x is None:
-        return "-"
-    if x == float("inf"):
-        return "nan/inf"
-    return f"{x:.1e}"
-
 
 def render(results):
     """The report as Markdown text."""
@@ -45,8 +38,8 @@ def render(results):
         flips = " flips" if r.get("flips") else ""
         mark = "" if r["method"] != report.DEFAULTS[r["kind"]] else " *"
         out.append(f"| {r['case']} | {r['kind']} | {r['dtype']} | {r['method']}{mark} | "
-                   f"{_e(r['err_t'])} | {_e(r.get('cond_t'))} | {_e(r['err_p'])} | "
-                   f"{_e(r['err_v'])} | {_e(r.get('cond_v'))} | "
+                   f"{fmt_error(r['err_t'])} | {fmt_error(r.get('cond_t'))} | {fmt_error(r['err_p'])} | "
+                   f"{fmt_error(r['err_v'])} | {fmt_error(r.get('cond_v'))} | "
                    f"{'yes' if r['decision'] else 'NO'}{' NaN' if r['nan'] else ''}{flips} | "
                    f"{tm['per_ray'] * 1e9:.0f} ns | {tm['one_ray'] * 1e6:.0f} us |")
     out += ["", "\\* the default method. Times are per kind of surface and method (the "
@@ -98,7 +91,7 @@ def summary(results):
                 nans = sum(r["nan"] for r in rows)
                 tm = next(t for t in results["timing"] if t["kind"] == kind
                           and t["method"] == method and t["dtype"] == dtype)
-                lines.append(f"| {kind} | {method} | {dtype} | {_e(worst)} | {_e(worst_all)} | "
+                lines.append(f"| {kind} | {method} | {dtype} | {fmt_error(worst)} | {fmt_error(worst_all)} | "
                              f"{_ratio_text(ratio)} | "
                              f"{wrong}/{len(stable)} | {nans} | {tm['per_ray'] * 1e9:.1f} ns | "
                              f"{tm['one_ray'] * 1e6:.1f} us |")
@@ -194,10 +187,6 @@ def plot(results, path):
 
 # === Tables for the notebooks' "where it breaks" sections === #
 
-def _err(x):
-    return "-" if x is None else ("nan/inf" if not np.isfinite(x) else f"{x:.1e}")
-
-
 def catalogue_table(kind):
     """Each stiff case of `lesson.numerics.catalogue` of one kind, and every method's error on it.
 
@@ -216,7 +205,7 @@ def catalogue_table(kind):
         cells = []
         for method in methods:
             r = report.measure(case, method, np.float64)
-            cells.append("wrong" if not r["decision"] else _err(r[key]))
+            cells.append("wrong" if not r["decision"] else fmt_error(r[key]))
         rows.append(f"{case.name:<22}  " + "".join(f"{c:<12}" for c in cells) + case.what)
     return "\n".join(rows)
 

@@ -47,7 +47,7 @@ import numpy as np
 
 from .. import _validate, refraction
 from .._vec import dot
-from ..hit import fmt
+from ..numbers import fmt
 from ..reflection import reflect_unit
 from .kinds import KINDS
 
