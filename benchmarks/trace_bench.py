@@ -46,25 +46,31 @@ def main():
     paths = scene.trace_many(origins, directions, max_bounces)
     t_many = best_of(args.repeats, lambda: scene.trace_many(origins, directions, max_bounces))
     m = args.loop_rays
-    t_loop = best_of(args.repeats, lambda: [scene.trace(o, d, max_bounces)
-                                            for o, d in zip(origins[:m], directions[:m])])
+    t_loop = best_of(
+        args.repeats,
+        lambda: [scene.trace(o, d, max_bounces) for o, d in zip(origins[:m], directions[:m])],
+    )
     # The two must agree before their speeds are worth comparing.
     for i in range(m):
         one = scene.trace(origins[i], directions[i], max_bounces)
-        assert np.array_equal(one.hits, paths.hits[i, :paths.count[i]]), i
-        np.testing.assert_allclose(one.points, paths.points[i, :paths.count[i]], atol=1e-12)
+        assert np.array_equal(one.hits, paths.hits[i, : paths.count[i]]), i
+        np.testing.assert_allclose(one.points, paths.points[i, : paths.count[i]], atol=1e-12)
 
     many_rate, loop_rate = args.rays / t_many, m / t_loop
-    print(f"exercise 6 scene: {len(scene.objects)} spheres, {args.rays} rays, "
-          f"mean {paths.count.mean():.2f} bounces per ray (max {paths.count.max()})")
+    print(
+        f"exercise 6 scene: {len(scene.objects)} spheres, {args.rays} rays, "
+        f"mean {paths.count.mean():.2f} bounces per ray (max {paths.count.max()})"
+    )
     print(f"  trace_many            {many_rate:12,.0f} rays/s   ({t_many:.3f} s)")
     print(f"  loop over trace       {loop_rate:12,.0f} rays/s   ({t_loop:.3f} s for {m} rays)")
     print(f"  ratio                 {many_rate / loop_rate:12.1f} x")
 
     scene4, p0, v0, max_bounces = load_scene(examples / "exercise4.json")
     calls = 500
-    t_one = best_of(args.repeats, lambda: [scene4.trace(p0, v0, max_bounces)
-                                           for _ in range(calls)]) / calls
+    t_one = (
+        best_of(args.repeats, lambda: [scene4.trace(p0, v0, max_bounces) for _ in range(calls)])
+        / calls
+    )
     bounces = len(scene4.trace(p0, v0, max_bounces))
     print(f"exercise 4: one trace call ({bounces} bounces) {t_one * 1e6:10.1f} us")
 

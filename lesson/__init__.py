@@ -10,19 +10,31 @@ plotting and widget helpers live in modules of their own.
 """
 
 from ._validate import InputError
-from .reflectance import fresnel, schlick
 from .hit import Hit
 from .plane import intersect_plane
+from .reflectance import fresnel, schlick
 from .reflection import reflect
 from .refraction import refract
-from .tracer.scene import Path, Paths, Scene
 from .sphere import intersect_sphere
+from .tracer.scene import Path, Paths, Scene
 from .tracer.surfaces import Plane, Sphere, Triangle
 from .triangle import intersect_triangle
 
 __all__ = [
-    "Hit", "InputError", "Path", "Paths", "Plane", "Scene", "Sphere", "Triangle",
-    "fresnel", "intersect_plane", "intersect_sphere", "intersect_triangle",
-    "reflect", "refract", "schlick",
+    "Hit",
+    "InputError",
+    "Path",
+    "Paths",
+    "Plane",
+    "Scene",
+    "Sphere",
+    "Triangle",
+    "fresnel",
+    "intersect_plane",
+    "intersect_sphere",
+    "intersect_triangle",
+    "reflect",
+    "refract",
+    "schlick",
 ]
 __version__ = "0.1.0"

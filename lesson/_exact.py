@@ -64,8 +64,10 @@ def _unit(v):
 
 def _hit(p0, v0, t, n, point=None):
     if point is None:
-        point = [_mpf(x + t * y) if isinstance(t, Fraction) else _mpf(x) + t * _mpf(y)
-                 for x, y in zip(p0, v0)]
+        point = [
+            _mpf(x + t * y) if isinstance(t, Fraction) else _mpf(x) + t * _mpf(y)
+            for x, y in zip(p0, v0)
+        ]
     # The mirror direction of the unit incoming ray.
     direction = _unit(_reflect(_mpv(v0), _mpv(n)))
     return {"hit": True, "t": t, "point": point, "direction": direction}

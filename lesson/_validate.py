@@ -34,11 +34,13 @@ def real_array(value, name, dtype, what):
         raw = np.asarray(value)
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name} must be {what}, got {value!r}") from None
-    if np.iscomplexobj(raw) or (raw.dtype == object and any(
-            isinstance(x, (complex, np.complexfloating)) for x in raw.flat)):
+    if np.iscomplexobj(raw) or (
+        raw.dtype == object and any(isinstance(x, (complex, np.complexfloating)) for x in raw.flat)
+    ):
         raise InputError(f"{name} must be real numbers, got complex {value!r}")
-    if raw.dtype.kind in "bUS" or (raw.dtype == object and any(
-            isinstance(x, (bool, np.bool_, str, bytes)) for x in raw.flat)):
+    if raw.dtype.kind in "bUS" or (
+        raw.dtype == object and any(isinstance(x, (bool, np.bool_, str, bytes)) for x in raw.flat)
+    ):
         raise InputError(f"{name} must be {what}, got {value!r}")
     if dtype is None:
         dtype = np.float32 if raw.dtype == np.float32 else np.float64

@@ -91,8 +91,10 @@ def differences(pairs, scalars=(), degree=1):
     big = largest(*(max_abs(x) for x in d))
     if not np.all(np.isfinite(big)):
         k = (~np.isfinite(big)).astype(np.int32)
-        d = [np.where(k[..., None] > 0, scale(p, k[..., None]) - scale(o, k[..., None]), x)
-             for (p, o), x in zip(pairs, d)]
+        d = [
+            np.where(k[..., None] > 0, scale(p, k[..., None]) - scale(o, k[..., None]), x)
+            for (p, o), x in zip(pairs, d)
+        ]
     scalars = [scale(s, k) for s in scalars]
     e = exponent(largest(*(max_abs(x) for x in d), *(np.abs(s) for s in scalars)), degree)
     return [scale(x, e[..., None]) for x in d], [scale(s, e) for s in scalars], e + k

@@ -47,6 +47,7 @@ class _Parser(argparse.ArgumentParser):
 
 def bounded_int(low, high, what):
     """An argparse type: an integer from low to high, named `what` in the error."""
+
     def parse(text):
         try:
             if len(text) > 40:
@@ -54,11 +55,14 @@ def bounded_int(low, high, what):
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{what} must be an integer from {low} to {high}, got {text[:40]!r}") from None
+                f"{what} must be an integer from {low} to {high}, got {text[:40]!r}"
+            ) from None
         if not low <= value <= high:
             raise argparse.ArgumentTypeError(
-                f"{what} must be an integer from {low} to {high}, got {value}")
+                f"{what} must be an integer from {low} to {high}, got {value}"
+            )
         return value
+
     parse.__name__ = what
     return parse
 
@@ -70,13 +74,24 @@ def build_parser():
     parser = _Parser(prog="python -m lesson", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     trace = sub.add_parser("trace", help="trace the ray of a scene file and print its bounces")
-    trace.add_argument("scene", help="a scene JSON file, the name of a shipped example "
-                                     f"({', '.join(SHIPPED)}), or - for standard input")
+    trace.add_argument(
+        "scene",
+        help="a scene JSON file, the name of a shipped example "
+        f"({', '.join(SHIPPED)}), or - for standard input",
+    )
     trace.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    trace.add_argument("--digits", type=bounded_int(0, MAX_DIGITS, "digits"), default=4,
-                       help=f"decimals in the table, 0 to {MAX_DIGITS} (default 4)")
-    trace.add_argument("--max-bounces", type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
-                       default=None, help=f"override the scene's max_bounces (0 to {MAX_BOUNCES})")
+    trace.add_argument(
+        "--digits",
+        type=bounded_int(0, MAX_DIGITS, "digits"),
+        default=4,
+        help=f"decimals in the table, 0 to {MAX_DIGITS} (default 4)",
+    )
+    trace.add_argument(
+        "--max-bounces",
+        type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
+        default=None,
+        help=f"override the scene's max_bounces (0 to {MAX_BOUNCES})",
+    )
     report = sub.add_parser("report", help="error against run time of every method")
     report_arguments(report)
     return parser
@@ -96,8 +111,10 @@ def main(argv=None):
             raise
         scene = getattr(state.get("args"), "scene", None)
         where = f"{_display(scene)}: " if scene is not None else ""
-        _say(f"error: {where}internal error ({type(e).__name__}: {_one_line(e)}); this is a bug "
-             "in lesson, please report it (LESSON_DEBUG=1 shows the traceback)")
+        _say(
+            f"error: {where}internal error ({type(e).__name__}: {_one_line(e)}); this is a bug "
+            "in lesson, please report it (LESSON_DEBUG=1 shows the traceback)"
+        )
         return 2
 
 
@@ -146,10 +163,11 @@ def _trace(args):
     scene, p0, v0, max_bounces = load_scene(path)
     if args.max_bounces is not None:
         max_bounces = args.max_bounces
-    if max_bounces * len(scene.objects) > 10**6 and sys.stderr is not None \
-            and sys.stderr.isatty():
-        _say(f"tracing up to {max_bounces} bounces among {len(scene.objects)} objects "
-             "(Ctrl-C stops) ...")
+    if max_bounces * len(scene.objects) > 10**6 and sys.stderr is not None and sys.stderr.isatty():
+        _say(
+            f"tracing up to {max_bounces} bounces among {len(scene.objects)} objects "
+            "(Ctrl-C stops) ..."
+        )
     try:
         with np.errstate(all="ignore"):
             result = scene.trace(p0, v0, max_bounces=max_bounces)
@@ -157,12 +175,15 @@ def _trace(args):
         raise
     except InputError as e:
         raise SceneFileError(f"{name}: {e}") from None
-    finite = (np.all(np.isfinite(result.points), axis=1)
-              & np.all(np.isfinite(result.directions), axis=1))
+    finite = np.all(np.isfinite(result.points), axis=1) & np.all(
+        np.isfinite(result.directions), axis=1
+    )
     if not finite.all():
         k = int(np.flatnonzero(~finite)[0])
-        raise SceneFileError(f"{name}: the trace overflowed float64 at event {k + 1} (are the "
-                             "coordinates too large?)")
+        raise SceneFileError(
+            f"{name}: the trace overflowed float64 at event {k + 1} (are the "
+            "coordinates too large?)"
+        )
     with output() as out:
         if out is None:
             return 0
@@ -176,6 +197,7 @@ def _trace(args):
 
 def _write_json(out, result):
     """The path as strict JSON (allow_nan=False), written event by event."""
+
     def dumps(x):
         return json.dumps(x, allow_nan=False)
 
@@ -184,8 +206,9 @@ def _write_json(out, result):
     out.write(f'  "v0": {dumps(result.v0.tolist())},\n')
     out.write(f'  "bounces": {len(result)},\n')
     out.write('  "events": [')
-    for k, (p, v, j, e) in enumerate(zip(result.points, result.directions, result.hits,
-                                         result.events)):
+    for k, (p, v, j, e) in enumerate(
+        zip(result.points, result.directions, result.hits, result.events)
+    ):
         event = {"index": int(j), "event": e, "point": p.tolist(), "direction": v.tolist()}
         out.write(("," if k else "") + "\n    " + dumps(event))
     out.write("\n  ]\n}\n" if len(result) else "]\n}\n")
@@ -245,8 +268,8 @@ def _quiet_stdout():
 
 # === python -m lesson report: its options, --out and the files it writes === #
 
-MIN_RAYS = 100          # --rays: fewer is no timing (and 1-9 left `solve` with zero rays)
-MAX_RAYS = 10_000_000   # --rays: more does not fit in memory (1e6 rays: ~0.5 GB at the peak)
+MIN_RAYS = 100  # --rays: fewer is no timing (and 1-9 left `solve` with zero rays)
+MAX_RAYS = 10_000_000  # --rays: more does not fit in memory (1e6 rays: ~0.5 GB at the peak)
 OUTPUTS = ("report.md", "results.json", "error_vs_time.png")
 NEEDS_MPMATH = 'the report needs mpmath: pip install "lesson[report]"'
 
@@ -259,21 +282,33 @@ def _rays(text):
         value = None
     if value is None or not MIN_RAYS <= value <= MAX_RAYS:
         raise argparse.ArgumentTypeError(
-            f"rays must be an integer from {MIN_RAYS} to {MAX_RAYS}, got {text[:40]!r}")
+            f"rays must be an integer from {MIN_RAYS} to {MAX_RAYS}, got {text[:40]!r}"
+        )
     return value
 
 
 def report_arguments(parser):
     """The options of `python -m lesson report`."""
-    parser.add_argument("--quick", action="store_true",
-                        help="a small version (a few seconds): 1e4 rays for timing, "
-                             "fewer seam and corner-cube rays")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="also write DIR/report.md, DIR/results.json, DIR/error_vs_time.png "
-                             "(the plot needs matplotlib; without it, it is skipped with a note)")
-    parser.add_argument("--rays", type=_rays, default=None,
-                        help=f"rays per vectorised timing, {MIN_RAYS} to {MAX_RAYS:.0e} "
-                             "(default 1e6, 1e4 with --quick)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a small version (a few seconds): 1e4 rays for timing, "
+        "fewer seam and corner-cube rays",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="also write DIR/report.md, DIR/results.json, DIR/error_vs_time.png "
+        "(the plot needs matplotlib; without it, it is skipped with a note)",
+    )
+    parser.add_argument(
+        "--rays",
+        type=_rays,
+        default=None,
+        help=f"rays per vectorised timing, {MIN_RAYS} to {MAX_RAYS:.0e} "
+        "(default 1e6, 1e4 with --quick)",
+    )
 
 
 def _have(module):
@@ -303,7 +338,8 @@ def check_out(out):
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(
-            f"--out {shown}: cannot create the directory ({e.strerror or e})") from None
+            f"--out {shown}: cannot create the directory ({e.strerror or e})"
+        ) from None
     except ValueError as e:
         raise InputError(f"--out {shown}: {e}") from None
     for name in OUTPUTS:
@@ -318,8 +354,7 @@ def check_out(out):
         with tempfile.TemporaryFile(dir=path, prefix=".lesson-report-"):
             pass
     except OSError as e:
-        raise InputError(
-            f"--out {shown}: cannot write there ({e.strerror or e})") from None
+        raise InputError(f"--out {shown}: cannot write there ({e.strerror or e})") from None
     return path
 
 
@@ -350,18 +385,20 @@ def run_report(args):
             (out / "report.md").write_text(text + "\n", encoding="utf-8")
             (out / "results.json").write_text(
                 json.dumps(_strict(results), indent=1, default=_json, allow_nan=False) + "\n",
-                encoding="utf-8")
+                encoding="utf-8",
+            )
             written = [out / "report.md", out / "results.json"]
             if plot_it:
                 tables.plot(results, out / "error_vs_time.png")
                 written.append(out / "error_vs_time.png")
         except OSError as e:
-            raise InputError(
-                f"--out {out}: cannot write ({e.strerror or e})") from None
+            raise InputError(f"--out {out}: cannot write ({e.strerror or e})") from None
         print(f"wrote {', '.join(map(str, written))}", file=sys.stderr)
         if not plot_it:
-            print('note: error_vs_time.png skipped, it needs matplotlib: '
-                  'pip install "lesson[plot]"', file=sys.stderr)
+            print(
+                'note: error_vs_time.png skipped, it needs matplotlib: pip install "lesson[plot]"',
+                file=sys.stderr,
+            )
     return 0
 
 

@@ -61,7 +61,9 @@ class Step:
 
     def latex(self):
         """The step as LaTeX (no dollar signs)."""
-        return _latex(self.expr) if self.lhs is None else f"{_latex(self.lhs)} = {_latex(self.expr)}"
+        return (
+            _latex(self.expr) if self.lhs is None else f"{_latex(self.lhs)} = {_latex(self.expr)}"
+        )
 
     def __str__(self):
         return f"{self.name}: {self.formula()}\n    {self.sentence}"
@@ -134,14 +136,16 @@ class Derivation:
         for sym, meaning in zip(_entries(lhs), _entries(expr)):
             if isinstance(sym, sp.Symbol) and sym not in self.symbols.definitions:
                 self._definitions.append((sym, meaning))
-        self._add(Step(name, lhs, expr, sentence,
-                       value=self.value(expr) if value is None else value))
+        self._add(
+            Step(name, lhs, expr, sentence, value=self.value(expr) if value is None else value)
+        )
         return lhs
 
     def state(self, name, expr, sentence, lhs=None, value=None):
         """A step that names nothing new (an equation, a condition). Returns expr."""
-        self._add(Step(name, lhs, expr, sentence,
-                       value=self.value(expr) if value is None else value))
+        self._add(
+            Step(name, lhs, expr, sentence, value=self.value(expr) if value is None else value)
+        )
         return expr
 
     def identity(self, name, lhs, rhs, sentence, zero):

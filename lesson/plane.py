@@ -118,27 +118,49 @@ def derive_t():
     d = Derivation("The ray meets the plane through a with normal n")
     S = d.symbols
     p0, v0, n, a, t = S.p0, S.v0, S.n, S.a, S.t
-    equation = d.state("equation", sp.Eq((p0 + t * v0 - a).dot(n), 0),
-                       "The ray's point p0 + t v0 is on the plane when p0 + t v0 - a is"
-                       " perpendicular to n.")
+    equation = d.state(
+        "equation",
+        sp.Eq((p0 + t * v0 - a).dot(n), 0),
+        "The ray's point p0 + t v0 is on the plane when p0 + t v0 - a is perpendicular to n.",
+    )
     (solved,) = sp.solve(equation, t)
     d.state("t", solved, "sympy solves the equation for t.", lhs=t)
     difference = (a - p0).dot(n) / v0.dot(n)
-    d.state("difference", difference,
-            "The difference form t = (a - p0) . n / (v0 . n), `method=\"difference\"`.", lhs=t)
-    d.identity("check_solution", solved, difference,
-               "sympy's solution is the difference form.", sp.simplify(solved - difference))
+    d.state(
+        "difference",
+        difference,
+        'The difference form t = (a - p0) . n / (v0 . n), `method="difference"`.',
+        lhs=t,
+    )
+    d.identity(
+        "check_solution",
+        solved,
+        difference,
+        "sympy's solution is the difference form.",
+        sp.simplify(solved - difference),
+    )
     dd = sp.Symbol("d", real=True)
     d.define("d", dd, a.dot(n), "The plane written as q . n = d, with d = a . n.")
     textbook = (dd - p0.dot(n)) / v0.dot(n)
-    d.state("textbook", textbook,
-            "The textbook form t = (d - p0 . n) / (v0 . n), `method=\"textbook\"`.", lhs=t)
-    d.identity("check_difference", (a - p0).dot(n), dd - p0.dot(n),
-               "The numerators of the two methods are equal in exact arithmetic; in floats"
-               " the difference form is exact where the textbook one cancels.",
-               sp.expand(d.unfold((a - p0).dot(n) - (dd - p0.dot(n)))))
-    d.state("t_origin", solved.xreplace(dict.fromkeys(a, 0)),
-            "The exercise's plane passes through the origin (a = 0): t = -(p0 . n) / (v0 . n)."
-            " No t when v0 . n = 0 (parallel); t <= 0 means the plane is behind the ray.",
-            lhs=t)
+    d.state(
+        "textbook",
+        textbook,
+        'The textbook form t = (d - p0 . n) / (v0 . n), `method="textbook"`.',
+        lhs=t,
+    )
+    d.identity(
+        "check_difference",
+        (a - p0).dot(n),
+        dd - p0.dot(n),
+        "The numerators of the two methods are equal in exact arithmetic; in floats"
+        " the difference form is exact where the textbook one cancels.",
+        sp.expand(d.unfold((a - p0).dot(n) - (dd - p0.dot(n)))),
+    )
+    d.state(
+        "t_origin",
+        solved.xreplace(dict.fromkeys(a, 0)),
+        "The exercise's plane passes through the origin (a = 0): t = -(p0 . n) / (v0 . n)."
+        " No t when v0 . n = 0 (parallel); t <= 0 means the plane is behind the ray.",
+        lhs=t,
+    )
     return d

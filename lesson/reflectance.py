@@ -104,26 +104,50 @@ def derive_fresnel():
     d = Derivation("Fresnel reflectance and Schlick's approximation")
     S = d.symbols
     n1, n2, cos_i, cos_t, cos = S.n1, S.n2, S.cos_i, S.cos_t, S.cos
-    d.define("cos_t", cos_t, sp.sqrt(1 - (n1 / n2) ** 2 * (1 - cos_i**2)),
-             "The refracted ray's cosine, from Snell's law (not real past the critical angle).")
+    d.define(
+        "cos_t",
+        cos_t,
+        sp.sqrt(1 - (n1 / n2) ** 2 * (1 - cos_i**2)),
+        "The refracted ray's cosine, from Snell's law (not real past the critical angle).",
+    )
     r_s, r_p, R_s, R_p, R, R0 = sp.symbols("r_s r_p R_s R_p R R0", real=True)
-    d.define("r_s", r_s, (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t),
-             "The amplitude reflected for light polarised perpendicular to the plane of incidence.")
-    d.define("r_p", r_p, (n1 * cos_t - n2 * cos_i) / (n1 * cos_t + n2 * cos_i),
-             "The amplitude for light polarised parallel to it.")
+    d.define(
+        "r_s",
+        r_s,
+        (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t),
+        "The amplitude reflected for light polarised perpendicular to the plane of incidence.",
+    )
+    d.define(
+        "r_p",
+        r_p,
+        (n1 * cos_t - n2 * cos_i) / (n1 * cos_t + n2 * cos_i),
+        "The amplitude for light polarised parallel to it.",
+    )
     d.define("R_s", R_s, r_s**2, "The reflected power is the amplitude squared.")
     d.define("R_p", R_p, r_p**2, "Likewise for p.")
     d.define("R", R, (R_s + R_p) / 2, "Unpolarised light (sun, lamp) is an even mix of the two.")
     r0 = sp.factor(sp.simplify(d["R"].subs(cos_i, 1)))
     d.define("R0", R0, r0, "At normal incidence (cos_i = 1, so cos_t = 1) both give the same.")
-    d.identity("check_R0", R0, ((n1 - n2) / (n1 + n2)) ** 2,
-               "R0 is ((n1 - n2) / (n1 + n2))^2: 0.04 for air to glass (1 to 1.5).",
-               sp.simplify(r0 - ((n1 - n2) / (n1 + n2)) ** 2))
+    d.identity(
+        "check_R0",
+        R0,
+        ((n1 - n2) / (n1 + n2)) ** 2,
+        "R0 is ((n1 - n2) / (n1 + n2))^2: 0.04 for air to glass (1 to 1.5).",
+        sp.simplify(r0 - ((n1 - n2) / (n1 + n2)) ** 2),
+    )
     schlick_expr = R0 + (1 - R0) * (1 - cos) ** 5
-    d.state("schlick", schlick_expr,
-            "Schlick's approximation: exact R0, and a fifth power of 1 - cos for the rise"
-            " (cos on the less dense side).", lhs=sp.Symbol("R_Schlick"))
-    d.identity("check_schlick_ends", sp.Tuple(sp.Subs(schlick_expr, cos, 1), sp.Subs(schlick_expr, cos, 0)),
-               sp.Tuple(R0, 1), "Schlick's curve is exact at both ends: R0 head on, 1 at grazing.",
-               (sp.expand(schlick_expr.subs(cos, 1) - R0), sp.expand(schlick_expr.subs(cos, 0) - 1)))
+    d.state(
+        "schlick",
+        schlick_expr,
+        "Schlick's approximation: exact R0, and a fifth power of 1 - cos for the rise"
+        " (cos on the less dense side).",
+        lhs=sp.Symbol("R_Schlick"),
+    )
+    d.identity(
+        "check_schlick_ends",
+        sp.Tuple(sp.Subs(schlick_expr, cos, 1), sp.Subs(schlick_expr, cos, 0)),
+        sp.Tuple(R0, 1),
+        "Schlick's curve is exact at both ends: R0 head on, 1 at grazing.",
+        (sp.expand(schlick_expr.subs(cos, 1) - R0), sp.expand(schlick_expr.subs(cos, 0) - 1)),
+    )
     return d

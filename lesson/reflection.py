@@ -67,23 +67,45 @@ def derive_reflection():
         return sp.rem(sp.expand(x), n.dot(n) - 1, n[2])
 
     v_par, v_perp, v1 = vector("v_par"), vector("v_perp"), vector("v1")
-    d.define("v_par", v_par, v0.dot(n) * n,
-             "The part of v0 along the unit normal n: v_par = (v0 . n) n.")
+    d.define(
+        "v_par", v_par, v0.dot(n) * n, "The part of v0 along the unit normal n: v_par = (v0 . n) n."
+    )
     d.define("v_perp", v_perp, v0 - v_par, "The rest, along the mirror: v_perp = v0 - v_par.")
-    d.identity("check_split", v_perp.dot(n), 0,
-               "v_perp is perpendicular to n (for a unit n), so the split is the right one.",
-               zero(d.unfold(v_perp).dot(n)))
-    d.define("v1", v1, v_perp - v_par,
-             "The mirror keeps v_perp and turns v_par round: v1 = v_perp - v_par.")
+    d.identity(
+        "check_split",
+        v_perp.dot(n),
+        0,
+        "v_perp is perpendicular to n (for a unit n), so the split is the right one.",
+        zero(d.unfold(v_perp).dot(n)),
+    )
+    d.define(
+        "v1",
+        v1,
+        v_perp - v_par,
+        "The mirror keeps v_perp and turns v_par round: v1 = v_perp - v_par.",
+    )
     formula = v0 - 2 * v0.dot(n) * n
     d.state("formula", formula, "The formula of the code: v1 = v0 - 2 (v0 . n) n.", lhs=v1)
-    d.identity("check_formula", v1, formula,
-               "v_perp - v_par is v0 - 2 (v0 . n) n.", sp.expand(d.unfold(v1) - formula))
-    d.identity("check_unit", v1.dot(v1), v0.dot(v0),
-               "Reflection keeps the length: a unit v0 gives a unit v1.",
-               zero(formula.dot(formula) - v0.dot(v0)))
+    d.identity(
+        "check_formula",
+        v1,
+        formula,
+        "v_perp - v_par is v0 - 2 (v0 . n) n.",
+        sp.expand(d.unfold(v1) - formula),
+    )
+    d.identity(
+        "check_unit",
+        v1.dot(v1),
+        v0.dot(v0),
+        "Reflection keeps the length: a unit v0 gives a unit v1.",
+        zero(formula.dot(formula) - v0.dot(v0)),
+    )
     flipped = v0 - 2 * v0.dot(-n) * (-n)
-    d.identity("check_flip", flipped, formula,
-               "Replacing n by -n changes nothing: either side of the mirror gives the same v1.",
-               sp.expand(flipped - formula))
+    d.identity(
+        "check_flip",
+        flipped,
+        formula,
+        "Replacing n by -n changes nothing: either side of the mirror gives the same v1.",
+        sp.expand(flipped - formula),
+    )
     return d

@@ -49,7 +49,8 @@ def snell(v0, n, eta, method="vector"):
     rays = _validate.broadcast((("v0", v0), ("n", n)))
     if _validate.broadcast((("v0", v0), ("n", n)), (("eta", eta),)) != rays:
         raise _validate.InputError(
-            f"eta must be one number or one per ray, shape {rays}, got shape {eta.shape}")
+            f"eta must be one number or one per ray, shape {rays}, got shape {eta.shape}"
+        )
     if method == "angles":
         return _snell_angles(v0, n, eta)
     if method != "vector":
@@ -62,8 +63,9 @@ def snell(v0, n, eta, method="vector"):
     # use the same number written as (1 - eta)(1 + eta) + eta^2 cos_i^2, whose
     # terms are each known to full relative precision.
     grazing = cos_i * cos_i < sin2_i
-    cos2_t = np.where(grazing, (1 - eta) * (1 + eta) + eta * eta * cos_i * cos_i,
-                      1 - eta * eta * sin2_i)
+    cos2_t = np.where(
+        grazing, (1 - eta) * (1 + eta) + eta * eta * cos_i * cos_i, 1 - eta * eta * sin2_i
+    )
     # At exactly the critical angle the refracted ray would run along the
     # surface, carrying no energy (Fresnel R = 1): count it as reflected.
     tir = cos2_t <= 0
@@ -104,14 +106,16 @@ def refract(v, n, n1, n2, method="vector"):
     if v.ndim != 1 or n.ndim != 1:
         raise _validate.InputError(
             "v and n must be single vectors of shape (3,); "
-            "for many rays use lesson.refraction.snell")
+            "for many rays use lesson.refraction.snell"
+        )
     n1 = _validate.one_positive(n1, "n1", v.dtype)
     n2 = _validate.one_positive(n2, "n2", v.dtype)
     with np.errstate(over="ignore", under="ignore"):
         eta = n1 / n2
     if not (np.isfinite(eta) and eta > 0):
         raise _validate.RangeError(
-            f"n1 / n2 must lie within the float range, got n1 = {float(n1)!r}, n2 = {float(n2)!r}")
+            f"n1 / n2 must lie within the float range, got n1 = {float(n1)!r}, n2 = {float(n2)!r}"
+        )
     if v @ n > 0:  # face the normal towards the incoming ray
         n = -n
     v1, tir = snell(v, n, eta, method)
@@ -153,74 +157,134 @@ def derive_snell():
         x = sp.rem(sp.expand(x), n.dot(n) - 1, n[2])
         return sp.expand(sp.rem(sp.expand(x), v0.dot(v0) - 1, v0[2]))
 
-    d.define("cos_i", cos_i, -v0.dot(n),
-             "n faces the ray (v0 . n < 0), so cos_i = -v0 . n > 0.")
+    d.define("cos_i", cos_i, -v0.dot(n), "n faces the ray (v0 . n < 0), so cos_i = -v0 . n > 0.")
     v_t = vector("v_t")
-    d.define("v_t", v_t, v0 + cos_i * n,
-             "The tangential part of v0: v_t = v0 + cos_i n, v0 without its part along n.")
-    d.identity("check_tangent", v_t.dot(n), 0, "v_t lies in the surface (unit n).",
-               on_units(d.value(v_t.dot(n))))
-    d.identity("check_sin2", v_t.dot(v_t), 1 - cos_i**2,
-               "|v_t| = sin_i for unit v0 and n: the code takes sin_i^2 = |v_t|^2.",
-               on_units(d.value(v_t.dot(v_t) - (1 - cos_i**2))))
+    d.define(
+        "v_t",
+        v_t,
+        v0 + cos_i * n,
+        "The tangential part of v0: v_t = v0 + cos_i n, v0 without its part along n.",
+    )
+    d.identity(
+        "check_tangent",
+        v_t.dot(n),
+        0,
+        "v_t lies in the surface (unit n).",
+        on_units(d.value(v_t.dot(n))),
+    )
+    d.identity(
+        "check_sin2",
+        v_t.dot(v_t),
+        1 - cos_i**2,
+        "|v_t| = sin_i for unit v0 and n: the code takes sin_i^2 = |v_t|^2.",
+        on_units(d.value(v_t.dot(v_t) - (1 - cos_i**2))),
+    )
     u = vector("u")
-    d.define("u", u, v_t / sin_i,
-             "The unit tangent u = v_t / sin_i: with n it spans the plane of incidence.")
+    d.define(
+        "u",
+        u,
+        v_t / sin_i,
+        "The unit tangent u = v_t / sin_i: with n it spans the plane of incidence.",
+    )
     # The plane of incidence, coordinates (along u, along n).
-    d.state("v0_plane", sp.Matrix([sin_i, -cos_i]),
-            "In the plane of incidence v0 = sin_i u - cos_i n: coordinates (sin_i, -cos_i).",
-            lhs=sp.Symbol("v0_plane"))
+    d.state(
+        "v0_plane",
+        sp.Matrix([sin_i, -cos_i]),
+        "In the plane of incidence v0 = sin_i u - cos_i n: coordinates (sin_i, -cos_i).",
+        lhs=sp.Symbol("v0_plane"),
+    )
     law = d.state("law", sp.Eq(n1 * sin_i, n2 * sin_t), "Snell's law, in the plane of incidence.")
     (solved,) = sp.solve(law, sin_t)
-    d.define("sin_t", sin_t, solved.subs(n1, eta * n2),
-             "Solved for sin_t, with the one ratio of the code, eta = n1 / n2.")
-    d.define("cos_t", cos_t, sp.sqrt(1 - (eta * sin_i) ** 2).subs(sin_i**2, 1 - cos_i**2),
-             "The refracted ray goes on through the surface: cos_t = +sqrt(1 - sin_t^2),"
-             " with sin_i^2 = 1 - cos_i^2.")
-    d.state("v1_plane", sp.Matrix([sin_t, -cos_t]),
-            "The refracted unit vector in the plane: v1 = sin_t u - cos_t n.",
-            lhs=sp.Symbol("v1_plane"))
+    d.define(
+        "sin_t",
+        sin_t,
+        solved.subs(n1, eta * n2),
+        "Solved for sin_t, with the one ratio of the code, eta = n1 / n2.",
+    )
+    d.define(
+        "cos_t",
+        cos_t,
+        sp.sqrt(1 - (eta * sin_i) ** 2).subs(sin_i**2, 1 - cos_i**2),
+        "The refracted ray goes on through the surface: cos_t = +sqrt(1 - sin_t^2),"
+        " with sin_i^2 = 1 - cos_i^2.",
+    )
+    d.state(
+        "v1_plane",
+        sp.Matrix([sin_t, -cos_t]),
+        "The refracted unit vector in the plane: v1 = sin_t u - cos_t n.",
+        lhs=sp.Symbol("v1_plane"),
+    )
     # Back to 3-D: v1 = sin_t u - cos_t n, with u = v_t / sin_i and sin_t = eta sin_i.
     v1_3d = (d.steps["sin_t"].expr * d.steps["v_t"].expr / sin_i - cos_t * n).applyfunc(sp.expand)
     coeff_v0 = sp.factor(v1_3d[0].coeff(v0[0]))
     coeff_n = sp.collect(v1_3d[0].coeff(n[0]), eta)
     V0, N, V1 = (sp.MatrixSymbol(name, 3, 1) for name in ("v0", "n", "v1"))
     components = coeff_v0 * v0 + coeff_n * n
-    d.identity("check_recombine", sp.Symbol("v1_x"), v1_3d[0],
-               "Recombining sin_t u - cos_t n: sin_i cancels, leaving eta v0 + (eta cos_i - cos_t) n"
-               " (each component alike).",
-               sp.expand(v1_3d - components).applyfunc(sp.expand))
-    d.state("v1", coeff_v0 * V0 + coeff_n * N,
-            "The vector form of the code: v1 = eta v0 + (eta cos_i - cos_t) n.", lhs=V1,
-            value=d.value(components))
+    d.identity(
+        "check_recombine",
+        sp.Symbol("v1_x"),
+        v1_3d[0],
+        "Recombining sin_t u - cos_t n: sin_i cancels, leaving eta v0 + (eta cos_i - cos_t) n"
+        " (each component alike).",
+        sp.expand(v1_3d - components).applyfunc(sp.expand),
+    )
+    d.state(
+        "v1",
+        coeff_v0 * V0 + coeff_n * N,
+        "The vector form of the code: v1 = eta v0 + (eta cos_i - cos_t) n.",
+        lhs=V1,
+        value=d.value(components),
+    )
     v1 = d.value(components)  # in v0, n, eta
-    d.identity("check_snell", sp.Symbol("v1 x n"), eta * sp.Symbol("v0 x n"),
-               "v1 x n = eta v0 x n: the sines (|v1 x n| = sin_t, |v0 x n| = sin_i) obey"
-               " n1 sin_i = n2 sin_t.",
-               (v1.cross(n) - eta * v0.cross(n)).applyfunc(lambda x: on_units(x)))
+    d.identity(
+        "check_snell",
+        sp.Symbol("v1 x n"),
+        eta * sp.Symbol("v0 x n"),
+        "v1 x n = eta v0 x n: the sines (|v1 x n| = sin_t, |v0 x n| = sin_i) obey"
+        " n1 sin_i = n2 sin_t.",
+        (v1.cross(n) - eta * v0.cross(n)).applyfunc(lambda x: on_units(x)),
+    )
     # |v1|^2 from the dot products v0.v0 = 1, n.n = 1, v0.n = -cos_i.
     a_, b_ = coeff_v0, coeff_n
     norm2 = a_**2 + 2 * a_ * b_ * (-cos_i) + b_**2
-    d.identity("check_unit", sp.Symbol("|v1|") ** 2, 1,
-               "v1 is a unit vector: eta^2 - 2 eta cos_i (eta cos_i - cos_t) + (eta cos_i - cos_t)^2"
-               " = 1 with cos_t^2 = 1 - eta^2 (1 - cos_i^2).",
-               sp.expand(sp.expand(norm2).subs(cos_t**2, d.steps["cos_t"].expr ** 2) - 1))
-    d.identity("check_coplanar", sp.Symbol("v1 . (v0 x n)"), 0,
-               "v1 stays in the plane of incidence, spanned by v0 and n.",
-               sp.expand(v1.dot(v0.cross(n))))
-    d.state("tir", sp.Gt(eta**2 * (1 - cos_i**2), 1),
-            "Total internal reflection: no real cos_t when eta^2 sin_i^2 > 1.")
+    d.identity(
+        "check_unit",
+        sp.Symbol("|v1|") ** 2,
+        1,
+        "v1 is a unit vector: eta^2 - 2 eta cos_i (eta cos_i - cos_t) + (eta cos_i - cos_t)^2"
+        " = 1 with cos_t^2 = 1 - eta^2 (1 - cos_i^2).",
+        sp.expand(sp.expand(norm2).subs(cos_t**2, d.steps["cos_t"].expr ** 2) - 1),
+    )
+    d.identity(
+        "check_coplanar",
+        sp.Symbol("v1 . (v0 x n)"),
+        0,
+        "v1 stays in the plane of incidence, spanned by v0 and n.",
+        sp.expand(v1.dot(v0.cross(n))),
+    )
+    d.state(
+        "tir",
+        sp.Gt(eta**2 * (1 - cos_i**2), 1),
+        "Total internal reflection: no real cos_t when eta^2 sin_i^2 > 1.",
+    )
     s = sp.Symbol("s", positive=True)
     (critical,) = sp.solve(sp.Eq(1 - (n1 / n2) ** 2 * s**2, 0), s)
-    d.state("critical", critical,
-            "The critical sine, where cos_t = 0: sin_c = 1 / eta = n2 / n1 (only for n1 > n2).",
-            lhs=sp.Symbol("sin_c"))
+    d.state(
+        "critical",
+        critical,
+        "The critical sine, where cos_t = 0: sin_c = 1 / eta = n2 / n1 (only for n1 > n2).",
+        lhs=sp.Symbol("sin_c"),
+    )
     # The angles route, theta_t = asin(eta sin theta_i), gives the same v1 in the plane.
     theta_i = sp.Symbol("theta_i", real=True)
     theta_t = sp.asin(eta * sp.sin(theta_i))
     angles = sp.Matrix([sp.sin(theta_t), -sp.cos(theta_t)])
     vector_form = sp.Matrix([eta * sp.sin(theta_i), -sp.sqrt(1 - eta**2 * sp.sin(theta_i) ** 2)])
-    d.identity("check_angles", angles, vector_form,
-               "The angles route (acos, asin) gives the same v1 in exact arithmetic.",
-               sp.simplify(angles - vector_form))
+    d.identity(
+        "check_angles",
+        angles,
+        vector_form,
+        "The angles route (acos, asin) gives the same v1 in exact arithmetic.",
+        sp.simplify(angles - vector_form),
+    )
     return d

@@ -31,7 +31,7 @@ starts inside and hits the inner wall at t2 with the inward normal.
 import numpy as np
 
 from . import _validate
-from ._vec import dot, exponent, largest, max_abs, differences, scale, unit, unscale
+from ._vec import differences, dot, exponent, largest, max_abs, scale, unit, unscale
 from .hit import make_hit
 
 METHODS = ("textbook", "stable", "robust")
@@ -206,80 +206,142 @@ def derive_quadratic():
     d = Derivation("The ray meets the sphere: a quadratic in t")
     S = d.symbols
     p0, v0, center, f, r, t, t1, t2 = S.p0, S.v0, S.center, S.f, S.r, S.t, S.t1, S.t2
-    d.define("f", f, p0 - center,
-             "Measure from the centre: f = p0 - center, as the numpy code does.")
+    d.define(
+        "f", f, p0 - center, "Measure from the centre: f = p0 - center, as the numpy code does."
+    )
     lhs = (f + t * v0).dot(f + t * v0)
-    d.state("equation", sp.Eq(lhs, r**2),
-            "The point p0 + t v0 is on the sphere when its distance from the centre is r.")
+    d.state(
+        "equation",
+        sp.Eq(lhs, r**2),
+        "The point p0 + t v0 is on the sphere when its distance from the centre is r.",
+    )
     poly = sp.Poly(sp.expand(lhs - r**2), t)
     a, b, c0 = sp.symbols("a b c0", real=True)
     a = sp.Symbol("a", positive=True)
     for sym, coeff, sentence in zip(
-            (a, b, c0), poly.all_coeffs(),
-            ("The coefficient of t^2: a = v0 . v0 (1 for a unit v0).",
-             "The coefficient of t: b = 2 v0 . f.",
-             "The constant term: c0 = f . f - r^2, negative when p0 is inside the sphere.")):
+        (a, b, c0),
+        poly.all_coeffs(),
+        (
+            "The coefficient of t^2: a = v0 . v0 (1 for a unit v0).",
+            "The coefficient of t: b = 2 v0 . f.",
+            "The constant term: c0 = f . f - r^2, negative when p0 is inside the sphere.",
+        ),
+    ):
         d.define(sym.name, sym, coeff, sentence)
     quadratic = a * t**2 + b * t + c0
-    d.identity("check_expansion", quadratic, lhs - r**2,
-               "Expanding the sphere's equation gives exactly a t^2 + b t + c0.",
-               sp.expand(d.unfold(quadratic) - (lhs - r**2)))
+    d.identity(
+        "check_expansion",
+        quadratic,
+        lhs - r**2,
+        "Expanding the sphere's equation gives exactly a t^2 + b t + c0.",
+        sp.expand(d.unfold(quadratic) - (lhs - r**2)),
+    )
     disc = sp.Symbol("disc", real=True)
-    d.define("disc", disc, b**2 - 4 * a * c0,
-             "The discriminant: two roots if disc > 0 (a hit), none if disc < 0 (a miss);"
-             " disc = 0 is a tangent ray, counted as a miss.")
+    d.define(
+        "disc",
+        disc,
+        b**2 - 4 * a * c0,
+        "The discriminant: two roots if disc > 0 (a hit), none if disc < 0 (a miss);"
+        " disc = 0 is a tangent ray, counted as a miss.",
+    )
     # sympy's two roots, in the order t1 <= t2 (a > 0): the one with -sqrt(disc) first.
     solved = [x.subs(b**2 - 4 * a * c0, disc) for x in sp.solve(quadratic, t)]
     roots = sp.Tuple(*sorted(solved, key=lambda x: x.subs({disc: 1, a: 1, b: 0})))
-    d.define("roots", sp.Tuple(t1, t2), roots,
-             "The quadratic formula (sympy's solve): t1 <= t2, the near and the far point.")
+    d.define(
+        "roots",
+        sp.Tuple(t1, t2),
+        roots,
+        "The quadratic formula (sympy's solve): t1 <= t2, the near and the far point.",
+    )
     q, s = sp.Symbol("q", real=True), sp.Symbol("s", real=True)
-    d.define("q", q, -(b + sp.sign(b) * sp.sqrt(disc)) / 2,
-             "The stable form: q adds b and the root with the same sign, so nothing cancels.")
-    d.state("stable_roots", sp.Tuple(q / a, c0 / q),
-            "The roots as q / a and c0 / q, each without a subtraction (the code sorts them).",
-            lhs=sp.FiniteSet(t1, t2))
+    d.define(
+        "q",
+        q,
+        -(b + sp.sign(b) * sp.sqrt(disc)) / 2,
+        "The stable form: q adds b and the root with the same sign, so nothing cancels.",
+    )
+    d.state(
+        "stable_roots",
+        sp.Tuple(q / a, c0 / q),
+        "The roots as q / a and c0 / q, each without a subtraction (the code sorts them).",
+        lhs=sp.FiniteSet(t1, t2),
+    )
     # Vieta: the stable pair has the textbook pair's sum -b/a and product c0/a, so it is
     # the same pair; s = sign(b) is +1 or -1 (s^2 = 1).
     q_s = -(b + s * sp.sqrt(disc)) / 2
+
     def vieta(x):
         x = sp.expand(sp.numer(sp.together(x.subs(disc, b**2 - 4 * a * c0))))
         return sp.expand(x.subs(s**2, 1))
-    d.identity("check_vieta", sp.Tuple(q / a + c0 / q, (q / a) * (c0 / q)),
-               sp.Tuple(t1 + t2, t1 * t2),
-               "The stable pair has the sum and the product of the textbook roots (for either"
-               " sign of b), so it is the same pair of numbers.",
-               sp.Tuple(vieta(q_s / a + c0 / q_s - (roots[0] + roots[1])),
-                        vieta((q_s / a) * (c0 / q_s) - roots[0] * roots[1])))
+
+    d.identity(
+        "check_vieta",
+        sp.Tuple(q / a + c0 / q, (q / a) * (c0 / q)),
+        sp.Tuple(t1 + t2, t1 * t2),
+        "The stable pair has the sum and the product of the textbook roots (for either"
+        " sign of b), so it is the same pair of numbers.",
+        sp.Tuple(
+            vieta(q_s / a + c0 / q_s - (roots[0] + roots[1])),
+            vieta((q_s / a) * (c0 / q_s) - roots[0] * roots[1]),
+        ),
+    )
     m = sp.Symbol("m", real=True)
-    d.define("m", m, f.dot(v0) / a,
-             "m = f . v0 / a: the ray's point nearest the centre is at t = -m.")
+    d.define(
+        "m", m, f.dot(v0) / a, "m = f . v0 / a: the ray's point nearest the centre is at t = -m."
+    )
     l = vector("l")
-    d.define("l", l, f - m * v0,
-             "l = f - m v0: from the centre to the ray's nearest point, perpendicular to v0.")
+    d.define(
+        "l",
+        l,
+        f - m * v0,
+        "l = f - m v0: from the centre to the ray's nearest point, perpendicular to v0.",
+    )
     disc_robust = 4 * a * (r**2 - l.dot(l))
-    d.state("disc_robust", disc_robust,
-            "The robust discriminant 4 a (r^2 - |l|^2): r^2 - |l|^2 is small only when the"
-            " ray nearly misses, and then it is exact.", lhs=disc)
-    d.identity("check_discriminant", b**2 - 4 * a * c0, disc_robust,
-               "Lagrange's identity (f.f)(v0.v0) - (f.v0)^2 = |f x v0|^2 makes the two"
-               " discriminants equal: the robust one subtracts no large numbers.",
-               sp.cancel(sp.expand(d.unfold(b**2 - 4 * a * c0 - disc_robust))))
+    d.state(
+        "disc_robust",
+        disc_robust,
+        "The robust discriminant 4 a (r^2 - |l|^2): r^2 - |l|^2 is small only when the"
+        " ray nearly misses, and then it is exact.",
+        lhs=disc,
+    )
+    d.identity(
+        "check_discriminant",
+        b**2 - 4 * a * c0,
+        disc_robust,
+        "Lagrange's identity (f.f)(v0.v0) - (f.v0)^2 = |f x v0|^2 makes the two"
+        " discriminants equal: the robust one subtracts no large numbers.",
+        sp.cancel(sp.expand(d.unfold(b**2 - 4 * a * c0 - disc_robust))),
+    )
     h = sp.Symbol("h", nonnegative=True)
-    d.define("h", h, sp.sqrt((r**2 - l.dot(l)) / a),
-             "h = sqrt((r^2 - |l|^2) / a): the half chord, in units of t.")
+    d.define(
+        "h",
+        h,
+        sp.sqrt((r**2 - l.dot(l)) / a),
+        "h = sqrt((r^2 - |l|^2) / a): the half chord, in units of t.",
+    )
     # With the robust discriminant (and a > 0), t1 = (-b - sqrt(disc)) / (2 a) is -m - h.
     t1_robust = roots[0].subs(disc, disc_robust).subs(b, 2 * f.dot(v0))
-    d.identity("check_near_root", t1, -m - h,
-               "With the robust discriminant, the near root is t1 = -m - h (the far one -m + h).",
-               sp.simplify(t1_robust - (-f.dot(v0) / a - sp.sqrt((r**2 - l.dot(l)) / a))))
+    d.identity(
+        "check_near_root",
+        t1,
+        -m - h,
+        "With the robust discriminant, the near root is t1 = -m - h (the far one -m + h).",
+        sp.simplify(t1_robust - (-f.dot(v0) / a - sp.sqrt((r**2 - l.dot(l)) / a))),
+    )
     offset = l - h * v0
-    d.state("offset", offset,
-            "The near hit point from the centre, p1 - center = f + t1 v0 = l - h v0:"
-            " built without subtracting distances of the size of |f|.",
-            lhs=vector("p1") - center)
+    d.state(
+        "offset",
+        offset,
+        "The near hit point from the centre, p1 - center = f + t1 v0 = l - h v0:"
+        " built without subtracting distances of the size of |f|.",
+        lhs=vector("p1") - center,
+    )
     length = sp.cancel(sp.expand(d.unfold(offset.dot(offset)) - r**2))
-    d.identity("check_offset", offset.dot(offset), r**2,
-               "l - h v0 has length r: the hit point is on the sphere, so its normal is"
-               " exact too.", length)
+    d.identity(
+        "check_offset",
+        offset.dot(offset),
+        r**2,
+        "l - h v0 has length r: the hit point is on the sphere, so its normal is exact too.",
+        length,
+    )
     return d

@@ -46,7 +46,7 @@ def vector(name, **assumptions):
     return sp.Matrix(sp.symbols(f"{name}_x {name}_y {name}_z", **assumptions))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def symbols():
     """The namespace of the course's symbols (see the module docstring), built once."""
     import sympy as sp

@@ -137,11 +137,13 @@ def _watertight(v0, a, b, c):
     v0 = np.broadcast_to(v0, a.shape)
     code = np.broadcast_to(code[..., None], a.shape)[..., 0]
     out = [np.empty(a.shape[:-1], dtype=a.dtype) for _ in range(3)] + [
-        np.empty(a.shape[:-1], dtype=bool)]
+        np.empty(a.shape[:-1], dtype=bool)
+    ]
     for k in np.unique(code):
         rows = code == k
-        for o, r in zip(out, _watertight_sheared(*_permutation(k), v0[rows], a[rows],
-                                                 b[rows], c[rows])):
+        for o, r in zip(
+            out, _watertight_sheared(*_permutation(k), v0[rows], a[rows], b[rows], c[rows])
+        ):
             o[rows] = r
     return tuple(out)
 
@@ -168,7 +170,8 @@ def _watertight_sheared(kx, ky, kz, v0, a, b, c):
         zero = (u == 0) | (v == 0) | (w == 0)
         if np.any(zero):
             ax64, ay64, bx64, by64, cx64, cy64 = (
-                x.astype(np.float64) for x in (ax, ay, bx, by, cx, cy))
+                x.astype(np.float64) for x in (ax, ay, bx, by, cx, cy)
+            )
             u = np.where(zero, bx64 * cy64 - by64 * cx64, u).astype(np.float32)
             v = np.where(zero, cx64 * ay64 - cy64 * ax64, v).astype(np.float32)
             w = np.where(zero, ax64 * by64 - ay64 * bx64, w).astype(np.float32)
@@ -195,7 +198,8 @@ def triangle_normal(q1, q2, q3):
     n = cross(e1, e2)
     if np.any(max_abs(n) == 0):
         raise _validate.InputError(
-            "q1, q2, q3 must span a triangle of nonzero area, got collinear points")
+            "q1, q2, q3 must span a triangle of nonzero area, got collinear points"
+        )
     return unit(n)
 
 
@@ -210,8 +214,10 @@ def intersect_triangle(p0, v0, q1, q2, q3, method="watertight"):
     Hit(t=1.0000, point=(0.2000, 0.3000, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.0000, 0.0000, 1.0000), barycentric=(0.2000, 0.3000))
     """
     p0, v0 = _validate.one_ray(p0, v0)
-    q1, q2, q3 = (_validate.one_vector(q, name, dtype=p0.dtype)
-                  for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
+    q1, q2, q3 = (
+        _validate.one_vector(q, name, dtype=p0.dtype)
+        for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3"))
+    )
     n = triangle_normal(q1, q2, q3)
     t1, t2, t3, e = scaled_hits(p0, v0, q1, q2, q3, method)
     if not np.isfinite(t1):
@@ -258,12 +264,19 @@ def derive_watertight():
     d.define("det", det, u + v + w, "Their sum is the determinant (in sheared coordinates).")
     t1 = (u * a[2] + v * b[2] + w * c[2]) / (v0[2] * det)
     solution = sp.Tuple(t1, v / det, w / det)
-    d.state("solution", solution, "The hit from the edge functions.",
-            lhs=sp.Tuple(S.t1, S.t2, S.t3))
-    d.identity("check", solution, sp.Tuple(*cramer.steps["solution"].expr),
-               "The edge functions give Cramer's t1, t2, t3.",
-               tuple(sp.cancel(x - y) for x, y in zip(d.unfold(solution),
-                                                       cramer.unfold(cramer.steps["solution"].expr))))
+    d.state(
+        "solution", solution, "The hit from the edge functions.", lhs=sp.Tuple(S.t1, S.t2, S.t3)
+    )
+    d.identity(
+        "check",
+        solution,
+        sp.Tuple(*cramer.steps["solution"].expr),
+        "The edge functions give Cramer's t1, t2, t3.",
+        tuple(
+            sp.cancel(x - y)
+            for x, y in zip(d.unfold(solution), cramer.unfold(cramer.steps["solution"].expr))
+        ),
+    )
     return d
 
 
@@ -291,35 +304,58 @@ def derive_cramer():
     S = d.symbols
     p0, v0, q1, e1, e2 = S.p0, S.v0, S.q1, S.e1, S.e2
     t = sp.Matrix([S.t1, S.t2, S.t3])
-    s = d.define("s", vector("s"), q1 - p0,
-                 "The right side s = q1 - p0; the edges are e1 = q2 - q1, e2 = q3 - q1.")
+    s = d.define(
+        "s",
+        vector("s"),
+        q1 - p0,
+        "The right side s = q1 - p0; the edges are e1 = q2 - q1, e2 = q3 - q1.",
+    )
     m = sp.Matrix.hstack(v0, -e1, -e2)
-    d.state("system", sp.Eq(m * t, s),
-            "p0 + t1 v0 = q1 + t2 e1 + t3 e2, one equation per coordinate.")
+    d.state(
+        "system", sp.Eq(m * t, s), "p0 + t1 v0 = q1 + t2 e1 + t3 e2, one equation per coordinate."
+    )
     d.state("matrix", m, "The system's matrix: the columns v0, -e1, -e2.", lhs=sp.Symbol("M"))
     det = sp.Symbol("det", real=True)
-    d.define("det", det, m.det(),
-             "Its determinant; 0 when the ray runs parallel to the triangle's plane (a miss).")
-    d.identity("check_det", det, v0.dot(e1.cross(e2)),
-               "det M is the triple product v0 . (e1 x e2).",
-               sp.expand(d.unfold(det) - v0.dot(e1.cross(e2))))
+    d.define(
+        "det",
+        det,
+        m.det(),
+        "Its determinant; 0 when the ray runs parallel to the triangle's plane (a miss).",
+    )
+    d.identity(
+        "check_det",
+        det,
+        v0.dot(e1.cross(e2)),
+        "det M is the triple product v0 . (e1 x e2).",
+        sp.expand(d.unfold(det) - v0.dot(e1.cross(e2))),
+    )
     solution = []
     for k in range(3):
         mk = m.copy()
         mk[:, k] = s
         solution.append(sp.factor_terms(mk.det()) / det)
-    d.state("solution", sp.Tuple(*solution),
-            "Cramer's rule: t_k is det M_k / det M, M_k being M with column k replaced by s.",
-            lhs=sp.Tuple(*t))
+    d.state(
+        "solution",
+        sp.Tuple(*solution),
+        "Cramer's rule: t_k is det M_k / det M, M_k being M with column k replaced by s.",
+        lhs=sp.Tuple(*t),
+    )
     pvec, qvec, det_mt = vector("pvec"), vector("qvec"), sp.Symbol("det_mt", real=True)
     d.define("pvec", pvec, v0.cross(e2), "Moeller-Trumbore: pvec = v0 x e2.")
     d.define("qvec", qvec, (p0 - q1).cross(e1), "qvec = (p0 - q1) x e1.")
     d.define("det_mt", det_mt, e1.dot(pvec), "det_mt = e1 . pvec, which is -det.")
     mt = sp.Tuple(e2.dot(qvec) / det_mt, (p0 - q1).dot(pvec) / det_mt, v0.dot(qvec) / det_mt)
-    d.state("mt", mt, "Moeller and Trumbore's t1, t2, t3: triple products over det_mt.",
-            lhs=sp.Tuple(*t))
-    d.identity("check", sp.Tuple(*solution), mt,
-               "Cramer's rule and the triple products give the same three numbers.",
-               tuple(sp.cancel(x - y) for x, y in zip(d.unfold(sp.Tuple(*solution)),
-                                                       d.unfold(mt))))
+    d.state(
+        "mt",
+        mt,
+        "Moeller and Trumbore's t1, t2, t3: triple products over det_mt.",
+        lhs=sp.Tuple(*t),
+    )
+    d.identity(
+        "check",
+        sp.Tuple(*solution),
+        mt,
+        "Cramer's rule and the triple products give the same three numbers.",
+        tuple(sp.cancel(x - y) for x, y in zip(d.unfold(sp.Tuple(*solution)), d.unfold(mt))),
+    )
     return d

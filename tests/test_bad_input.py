@@ -33,10 +33,21 @@ def test_input_error_is_a_value_error():
 
 # === Directions and points === #
 
-BAD_DIRECTIONS = [((0, 0, 0), "zero"), ((0.0, -0.0, 0.0), "zero"), ((1, NAN, 2), "finite"),
-                  ((INF, 0, 1), "finite"), ((1, 2), "shape"), ("up", "numbers")]
-BAD_POINTS = [((NAN, 0, 1), "finite"), ((0, -INF, 1), "finite"), ((1, 2, 3, 4), "shape"),
-              ([[1, 2], [3, 4]], "shape"), ((None, 1, 2), "finite")]
+BAD_DIRECTIONS = [
+    ((0, 0, 0), "zero"),
+    ((0.0, -0.0, 0.0), "zero"),
+    ((1, NAN, 2), "finite"),
+    ((INF, 0, 1), "finite"),
+    ((1, 2), "shape"),
+    ("up", "numbers"),
+]
+BAD_POINTS = [
+    ((NAN, 0, 1), "finite"),
+    ((0, -INF, 1), "finite"),
+    ((1, 2, 3, 4), "shape"),
+    ([[1, 2], [3, 4]], "shape"),
+    ((None, 1, 2), "finite"),
+]
 
 
 @pytest.mark.parametrize("v0, what", BAD_DIRECTIONS)
@@ -91,11 +102,15 @@ def test_extreme_but_valid_directions_are_accepted():
 
 # === Surfaces === #
 
-@pytest.mark.parametrize("q1, q2, q3", [
-    ((1, 1, 1), (1, 1, 1), (4, 5, 6)),       # two corners the same
-    ((0, 0, 0), (1, 2, 3), (2, 4, 6)),       # collinear
-    ((2, 2, 2), (2, 2, 2), (2, 2, 2)),       # one point
-])
+
+@pytest.mark.parametrize(
+    "q1, q2, q3",
+    [
+        ((1, 1, 1), (1, 1, 1), (4, 5, 6)),  # two corners the same
+        ((0, 0, 0), (1, 2, 3), (2, 4, 6)),  # collinear
+        ((2, 2, 2), (2, 2, 2), (2, 2, 2)),  # one point
+    ],
+)
 def test_zero_area_triangle(q1, q2, q3):
     with raises_naming("q1", "q2", "q3", "area"):
         lesson.intersect_triangle((0, 0, 5), (0, 0, -1), q1, q2, q3)
@@ -197,12 +212,15 @@ def test_scene_bad_arguments():
             scene.trace_many([(0, 0, -5)], [(0, 0, 1)], max_bounces=bad)
 
 
-@pytest.mark.parametrize("origins, directions", [
-    (np.zeros((3, 3)), np.ones((4, 3))),            # different numbers of rays
-    (np.zeros((2, 3)), np.ones((3, 2))),            # directions not 3-vectors
-    (np.zeros((2, 2)), np.ones((2, 3))),            # origins not 3-vectors
-    (np.zeros((2, 2, 3)), np.ones((2, 2, 3))),      # one axis too many
-])
+@pytest.mark.parametrize(
+    "origins, directions",
+    [
+        (np.zeros((3, 3)), np.ones((4, 3))),  # different numbers of rays
+        (np.zeros((2, 3)), np.ones((3, 2))),  # directions not 3-vectors
+        (np.zeros((2, 2)), np.ones((2, 3))),  # origins not 3-vectors
+        (np.zeros((2, 2, 3)), np.ones((2, 2, 3))),  # one axis too many
+    ],
+)
 def test_trace_many_mismatched_shapes(origins, directions):
     with pytest.raises(lesson.InputError, match=r"origins|directions") as info:
         lesson.Scene(SCENE).trace_many(origins, directions)
@@ -225,10 +243,14 @@ def test_trace_wants_one_ray():
 
 # === Scene files === #
 
-GOOD = {"objects": [{"type": "sphere", "center": [0, 0, 0], "r": 1},
-                    {"type": "triangle", "q1": [3, 0, 0], "q2": [3, 1, 0], "q3": [3, 0, 1]},
-                    {"type": "plane", "point": [0, 0, -4], "normal": [0, 0, 1]}],
-        "ray": {"p0": [0.2, 0.1, -2], "v0": [0, 0, 1]}}
+GOOD = {
+    "objects": [
+        {"type": "sphere", "center": [0, 0, 0], "r": 1},
+        {"type": "triangle", "q1": [3, 0, 0], "q2": [3, 1, 0], "q3": [3, 0, 1]},
+        {"type": "plane", "point": [0, 0, -4], "normal": [0, 0, 1]},
+    ],
+    "ray": {"p0": [0.2, 0.1, -2], "v0": [0, 0, 1]},
+}
 
 
 def _with(path, value):
@@ -280,7 +302,7 @@ def test_malformed_scene_file(tmp_path, text, words):
         load_scene(path)
     message = str(info.value)
     assert str(path) in message  # names the file ...
-    for word in words:           # ... and the field
+    for word in words:  # ... and the field
         assert word.lower() in message.lower()
 
 
@@ -302,7 +324,7 @@ def test_missing_scene_file(tmp_path):
 # === The command line: one line on stderr, exit status 2 === #
 
 CLI_CASES = [text for text, _ in MALFORMED] + [
-    _with(("ray", "v0"), [0, 0, 0]),       # read fine, fails when traced
+    _with(("ray", "v0"), [0, 0, 0]),  # read fine, fails when traced
     _with(("ray", "p0"), [0, "x", 1]),
 ]
 
@@ -317,17 +339,24 @@ def test_cli_bad_scene_in_process(tmp_path, capsys, text):
     assert err.endswith("\n") and err.count("\n") == 1 and err.startswith("error: ")
 
 
-@pytest.mark.parametrize("text, word", [
-    (MALFORMED[0][0], "JSON"),
-    (_with(("objects", 1, "q3"), [3, 2, 0]), "area"),
-    (_with(("ray", "v0"), [0, 0, 0]), "v0"),
-    (_with(("objects", 0, "r"), [1, 2]), "r"),
-])
+@pytest.mark.parametrize(
+    "text, word",
+    [
+        (MALFORMED[0][0], "JSON"),
+        (_with(("objects", 1, "q3"), [3, 2, 0]), "area"),
+        (_with(("ray", "v0"), [0, 0, 0]), "v0"),
+        (_with(("objects", 0, "r"), [1, 2]), "r"),
+    ],
+)
 def test_cli_bad_scene_subprocess(tmp_path, text, word):
     path = tmp_path / "bad.json"
     path.write_text(text)
-    out = subprocess.run([sys.executable, "-m", "lesson", "trace", str(path)],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "lesson", "trace", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2
     assert out.stdout == ""
     lines = out.stderr.splitlines()
@@ -336,19 +365,28 @@ def test_cli_bad_scene_subprocess(tmp_path, text, word):
 
 
 def test_cli_missing_file_and_bad_option(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "lesson", "trace", str(tmp_path / "nope.json")],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "lesson", "trace", str(tmp_path / "nope.json")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and len(out.stderr.splitlines()) == 1
     assert "nope.json" in out.stderr
     path = tmp_path / "good.json"
     path.write_text(json.dumps(GOOD))
-    out = subprocess.run([sys.executable, "-m", "lesson", "trace", str(path), "--max-bounces",
-                          "-1"], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "lesson", "trace", str(path), "--max-bounces", "-1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and len(out.stderr.splitlines()) == 1
     assert "max_bounces" in out.stderr
 
 
 # === Complex, huge ints, shapes, t_min, aliasing (issue 8) === #
+
 
 def _public_calls(x):
     """Each public entry point with the argument named by the key replaced by x."""
@@ -427,8 +465,11 @@ def test_shapes_that_do_not_broadcast():
 
 
 def _arrays(obj):
-    return [getattr(obj, f) for f in getattr(type(obj), "__dataclass_fields__", ())
-            if isinstance(getattr(obj, f), np.ndarray)]
+    return [
+        getattr(obj, f)
+        for f in getattr(type(obj), "__dataclass_fields__", ())
+        if isinstance(getattr(obj, f), np.ndarray)
+    ]
 
 
 def test_no_aliasing():
@@ -447,10 +488,16 @@ def test_no_aliasing():
     assert not np.shares_memory(sphere.center, c)
     q = [np.array(x, dtype=float) for x in ((0, 0, 0), (1, 0, 0), (0, 1, 0))]
     tri = lesson.Triangle(*q)
-    assert not any(np.shares_memory(getattr(tri, name), x) for name, x in zip(("q1", "q2", "q3"), q))
-    for h in (lesson.intersect_plane(p0, v0, n), lesson.intersect_sphere(p0, v0, 1.0, c),
-              lesson.intersect_triangle(np.array([0.2, 0.2, 1]), v0, *q), sphere.intersect(p0, v0),
-              tri.intersect(np.array([0.2, 0.2, 1]), v0)):
+    assert not any(
+        np.shares_memory(getattr(tri, name), x) for name, x in zip(("q1", "q2", "q3"), q)
+    )
+    for h in (
+        lesson.intersect_plane(p0, v0, n),
+        lesson.intersect_sphere(p0, v0, 1.0, c),
+        lesson.intersect_triangle(np.array([0.2, 0.2, 1]), v0, *q),
+        sphere.intersect(p0, v0),
+        tri.intersect(np.array([0.2, 0.2, 1]), v0),
+    ):
         for a in _arrays(h):
             for b in (p0, v0, n, c, sphere.center, tri.normal, *q):
                 assert not np.shares_memory(a, b)

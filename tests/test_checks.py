@@ -44,6 +44,7 @@ def _unit(v):
 
 # === A short solution of each exercise, written without lesson === #
 
+
 def _mirror(v0, n):
     return v0 - 2 * (v0 @ n) * n
 
@@ -85,10 +86,13 @@ def hand_refract(v0, n, eta):
 
 
 def test_hand_written_solutions_pass():
-    for check, right in [(checks.check_plane, hand_plane), (checks.check_reflect, _mirror),
-                         (checks.check_sphere, hand_sphere),
-                         (checks.check_triangle, hand_triangle),
-                         (checks.check_refract, hand_refract)]:
+    for check, right in [
+        (checks.check_plane, hand_plane),
+        (checks.check_reflect, _mirror),
+        (checks.check_sphere, hand_sphere),
+        (checks.check_triangle, hand_triangle),
+        (checks.check_refract, hand_refract),
+    ]:
         feedback = check(right)
         assert feedback.status == "correct", feedback.message
 
@@ -101,6 +105,7 @@ def test_exercise4_is_graded_against_the_published_answer():
 
 
 # === Exercise 1 === #
+
 
 def plane_forgetting_the_sign(p0, v0, n):
     t = -(p0 @ n) / (v0 @ n)
@@ -118,29 +123,42 @@ def plane_reflection_sign_wrong(p0, v0, n):
     return None if t <= 0 else (t, p0 + t * v0, v0 + 2 * (v0 @ n) * n)
 
 
-@pytest.mark.parametrize("right", [
-    solution("01_ray_plane", "hit_plane"),
-    hand_plane,
-    lambda p0, v0, n: (lambda h: None if h is None else (h[0], list(h[1]), tuple(h[2])))(
-        hand_plane(p0, v0, n)),
-    lambda p0, v0, n: (lambda h: None if h is None else  # an object with a Hit's fields
-                       SimpleNamespace(t=h[0], point=h[1], direction=h[2]))(hand_plane(p0, v0, n)),
-])
+@pytest.mark.parametrize(
+    "right",
+    [
+        solution("01_ray_plane", "hit_plane"),
+        hand_plane,
+        lambda p0, v0, n: (lambda h: None if h is None else (h[0], list(h[1]), tuple(h[2])))(
+            hand_plane(p0, v0, n)
+        ),
+        lambda p0, v0, n: (
+            lambda h: (
+                None
+                if h is None
+                # an object with a Hit's fields
+                else SimpleNamespace(t=h[0], point=h[1], direction=h[2])
+            )
+        )(hand_plane(p0, v0, n)),
+    ],
+)
 def test_check_plane_correct(right):
     feedback = checks.check_plane(right)
     assert feedback.status == "correct", feedback.message
     assert feedback.message.startswith("correct:")
 
 
-@pytest.mark.parametrize("wrong, label", [
-    (plane_forgetting_the_sign, "ray pointing away"),
-    (plane_with_big_epsilon, "small v0 . n (the footnote)"),
-    (plane_reflection_sign_wrong, "ordinary"),
-    (lambda p0, v0, n: "a string", "ordinary"),
-    (lambda p0, v0, n: (1.0, [0, 0], [0, 0, 1]), "ordinary"),        # p1 of the wrong shape
-    (lambda p0, v0, n: (float("nan"), p0, v0), "ordinary"),         # NaN
-    (lambda p0, v0, n: 1 / 0, "ordinary"),                          # raises
-])
+@pytest.mark.parametrize(
+    "wrong, label",
+    [
+        (plane_forgetting_the_sign, "ray pointing away"),
+        (plane_with_big_epsilon, "small v0 . n (the footnote)"),
+        (plane_reflection_sign_wrong, "ordinary"),
+        (lambda p0, v0, n: "a string", "ordinary"),
+        (lambda p0, v0, n: (1.0, [0, 0], [0, 0, 1]), "ordinary"),  # p1 of the wrong shape
+        (lambda p0, v0, n: (float("nan"), p0, v0), "ordinary"),  # NaN
+        (lambda p0, v0, n: 1 / 0, "ordinary"),  # raises
+    ],
+)
 def test_check_plane_not_yet(wrong, label):
     feedback = checks.check_plane(wrong)
     assert feedback.status == "not yet"
@@ -153,9 +171,16 @@ def test_check_plane_not_yet(wrong, label):
 
 
 def test_checks_say_not_answered_yet_for_the_stub():
-    for check in (checks.check_plane, checks.check_reflect, checks.check_sphere,
-                  checks.check_triangle, checks.check_bounces, checks.check_refract,
-                  checks.check_schlick, checks.check_aim):
+    for check in (
+        checks.check_plane,
+        checks.check_reflect,
+        checks.check_sphere,
+        checks.check_triangle,
+        checks.check_bounces,
+        checks.check_refract,
+        checks.check_schlick,
+        checks.check_aim,
+    ):
         feedback = check(stub)
         assert feedback.status == "not answered yet", check.__name__
         assert feedback.message.startswith("not answered yet:")
@@ -184,10 +209,12 @@ def test_student_code_cannot_spoil_the_next_case():
     def mutating(v0, n):
         v0 -= 2 * (v0 @ n) * n  # in place: changes the caller's array
         return v0
+
     assert checks.check_reflect(mutating).status == "correct"
 
 
 # === Exercise 2 === #
+
 
 def sphere_textbook(p0, v0, r):
     a, b, c = v0 @ v0, 2 * (v0 @ p0), p0 @ p0 - r * r
@@ -228,6 +255,7 @@ def test_check_sphere():
 
 # === Exercise 3 === #
 
+
 def triangle_mt_epsilon(p0, v0, q1, q2, q3):
     return lesson.intersect_triangle(p0, v0, q1, q2, q3, method="moller-trumbore")
 
@@ -261,6 +289,7 @@ def test_check_triangle():
 
 # === Exercise 4 === #
 
+
 def bounces_naive(triangles, p0, v0):
     sequence = []
     for _ in range(100):
@@ -281,18 +310,24 @@ def test_check_bounces():
     naive = checks.check_bounces(bounces_naive)
     assert naive.status == "not yet" and naive.case == "exercise 4"
     # The published answer is not given away by the feedback.
-    for wrong in (bounces_naive, lambda triangles, p0, v0: [2, 1, 2, 1],
-                  lambda triangles, p0, v0: [1, 2]):
+    for wrong in (
+        bounces_naive,
+        lambda triangles, p0, v0: [2, 1, 2, 1],
+        lambda triangles, p0, v0: [1, 2],
+    ):
         message = checks.check_bounces(wrong).message
         assert "[1, 2, 1, 2]" not in message and "expected" not in message
     counted_from_zero = checks.check_bounces(
-        lambda triangles, p0, v0: [k - 1 for k in
-                                   solution("04_two_triangles", "bounce_sequence")(triangles, p0, v0)])
+        lambda triangles, p0, v0: [
+            k - 1 for k in solution("04_two_triangles", "bounce_sequence")(triangles, p0, v0)
+        ]
+    )
     assert counted_from_zero.status == "not yet" and "from 1" in counted_from_zero.message
     assert checks.check_bounces(lambda triangles, p0, v0: 4).status == "not yet"
 
 
 # === Exercise 5 === #
+
 
 def refract_ignoring_tir(v0, n, eta):
     cos_i = -(v0 @ n)
@@ -326,6 +361,7 @@ def test_check_schlick():
 
 # === Exercise 6 === #
 
+
 def coarse_search(scene, p0, span=0.4, steps=121):
     """One grid of aims, no refinement: fine near the spheres, too coarse from far away."""
     xs = np.linspace(-span, span, steps)
@@ -338,8 +374,10 @@ def coarse_search(scene, p0, span=0.4, steps=121):
 
 def test_check_aim():
     assert checks.check_aim(solution("06_many_spheres", "find_aim")).status == "correct"
-    assert checks.check_aim(
-        lambda scene, p0: np.array([*search_aim(scene, p0)[:2], -1.0])).status == "correct"
+    assert (
+        checks.check_aim(lambda scene, p0: np.array([*search_aim(scene, p0)[:2], -1.0])).status
+        == "correct"
+    )
     straight_down = checks.check_aim(lambda scene, p0: np.array([0.0, 0.0, -1.0]))
     assert straight_down.status == "not yet"
     assert "at least 2" in straight_down.message
@@ -348,7 +386,9 @@ def test_check_aim():
     coarse = checks.check_aim(coarse_search)
     assert coarse.status == "not yet" and coarse.case == "three spheres seen from far above"
     # Fifty bounces off each sphere are more than any aim achieves here.
-    assert checks.check_aim(solution("06_many_spheres", "find_aim"), min_each=50).status == "not yet"
+    assert (
+        checks.check_aim(solution("06_many_spheres", "find_aim"), min_each=50).status == "not yet"
+    )
 
 
 def test_feedback_repr_is_the_message():
@@ -371,11 +411,26 @@ class Awkward:
         raise RuntimeError("no array")
 
 
-@pytest.mark.parametrize("answer", [Awkward(), {"t": 1}, (x for x in range(3)), 1 + 2j,
-                                    np.array([1 + 1j, 0, 0]), [[1, 2, 3]], object()])
+@pytest.mark.parametrize(
+    "answer",
+    [
+        Awkward(),
+        {"t": 1},
+        (x for x in range(3)),
+        1 + 2j,
+        np.array([1 + 1j, 0, 0]),
+        [[1, 2, 3]],
+        object(),
+    ],
+)
 def test_checks_never_crash_on_odd_answers(answer, recwarn):
-    for check in (checks.check_plane, checks.check_reflect, checks.check_schlick,
-                  checks.check_bounces, checks.check_refract):
+    for check in (
+        checks.check_plane,
+        checks.check_reflect,
+        checks.check_schlick,
+        checks.check_bounces,
+        checks.check_refract,
+    ):
         feedback = check(lambda *args, **kwargs: answer)
         assert feedback.status == "not yet", (check.__name__, feedback.message)
     assert len(recwarn) == 0  # and no warnings leak into the notebook

@@ -19,9 +19,16 @@ from lesson.course import checks
 
 LIMIT = 0.3  # seconds: short, so the suite stays fast
 
-ALL_CHECKS = (checks.check_plane, checks.check_reflect, checks.check_sphere,
-              checks.check_triangle, checks.check_bounces, checks.check_refract,
-              checks.check_schlick, checks.check_aim)
+ALL_CHECKS = (
+    checks.check_plane,
+    checks.check_reflect,
+    checks.check_sphere,
+    checks.check_triangle,
+    checks.check_bounces,
+    checks.check_refract,
+    checks.check_schlick,
+    checks.check_aim,
+)
 
 
 def right_reflect(v0, n):
@@ -37,6 +44,7 @@ def assert_usable_afterwards():
 
 
 # === Functions that do not return === #
+
 
 def endless(*args):
     while True:
@@ -76,12 +84,21 @@ def endless_in_a_helper(*args):
     def helper():
         while True:
             sum(range(100))
+
     return helper()
 
 
-@pytest.mark.parametrize("fn", [endless, long_sleep, swallows_everything,
-                                swallows_while_computing, swallows_then_answers,
-                                endless_in_a_helper])
+@pytest.mark.parametrize(
+    "fn",
+    [
+        endless,
+        long_sleep,
+        swallows_everything,
+        swallows_while_computing,
+        swallows_then_answers,
+        endless_in_a_helper,
+    ],
+)
 def test_a_function_that_does_not_return_is_stopped(fn):
     started = time.monotonic()
     feedback = checks.check_reflect(fn, time_limit=LIMIT)
@@ -97,6 +114,7 @@ def test_the_timeout_names_the_case_it_happened_on():
         if v0 @ n == 0:
             time.sleep(30)
         return lesson.reflect(v0, n)
+
     feedback = checks.check_reflect(slow_when_grazing, time_limit=LIMIT)
     assert feedback.status == "not yet" and feedback.case == "grazing"
     assert f"within {LIMIT} s on case 5" in feedback.message
@@ -130,9 +148,14 @@ def naps(*args):
 
 def test_the_time_limit_outside_the_main_thread():
     box = []
-    worker = threading.Thread(target=lambda: box.append(
-        (checks.check_reflect(naps, time_limit=LIMIT),
-         checks.check_reflect(right_reflect, time_limit=LIMIT))))
+    worker = threading.Thread(
+        target=lambda: box.append(
+            (
+                checks.check_reflect(naps, time_limit=LIMIT),
+                checks.check_reflect(right_reflect, time_limit=LIMIT),
+            )
+        )
+    )
     worker.start()
     worker.join(10)
     assert box, "the check in a thread did not answer"
@@ -158,18 +181,22 @@ def test_an_earlier_timer_is_left_running():
 
 # === Exits and other BaseExceptions === #
 
+
 class Custom(BaseException):
     pass
 
 
-@pytest.mark.parametrize("exc, name", [
-    (lambda: sys.exit(), "SystemExit"),
-    (lambda: sys.exit(3), "SystemExit"),
-    (lambda: (_ for _ in ()).throw(SystemExit("bye")), "SystemExit"),
-    (lambda: (_ for _ in ()).throw(GeneratorExit()), "GeneratorExit"),
-    (lambda: (_ for _ in ()).throw(BaseException("base")), "BaseException"),
-    (lambda: (_ for _ in ()).throw(Custom("mine")), "Custom"),
-])
+@pytest.mark.parametrize(
+    "exc, name",
+    [
+        (lambda: sys.exit(), "SystemExit"),
+        (lambda: sys.exit(3), "SystemExit"),
+        (lambda: (_ for _ in ()).throw(SystemExit("bye")), "SystemExit"),
+        (lambda: (_ for _ in ()).throw(GeneratorExit()), "GeneratorExit"),
+        (lambda: (_ for _ in ()).throw(BaseException("base")), "BaseException"),
+        (lambda: (_ for _ in ()).throw(Custom("mine")), "Custom"),
+    ],
+)
 def test_base_exceptions_become_feedback(exc, name):
     for check in ALL_CHECKS:
         feedback = check(lambda *args: exc())
@@ -180,11 +207,12 @@ def test_base_exceptions_become_feedback(exc, name):
 
 
 def test_keyboard_interrupt_stops_the_check_and_names_the_case():
-    def interrupted_on_the_third(v0, n, calls=[]):
+    def interrupted_on_the_third(v0, n, calls=[]):  # noqa: B006 (counts the calls)
         calls.append(1)
         if len(calls) == 3:
             raise KeyboardInterrupt
         return lesson.reflect(v0, n)
+
     with pytest.raises(KeyboardInterrupt) as info:
         checks.check_reflect(interrupted_on_the_third)
     assert "case 3 of 5" in str(info.value) and "normal turned round" in str(info.value)
@@ -196,12 +224,14 @@ def test_keyboard_interrupt_from_a_signal_during_a_sleep():
     def sleepy(v0, n):
         signal.raise_signal(signal.SIGINT)  # the stop button
         time.sleep(10)
+
     with pytest.raises(KeyboardInterrupt, match="case 1 of 5"):
         checks.check_reflect(sleepy)
     assert_usable_afterwards()
 
 
 # === Answers that break whatever reads them === #
+
 
 class BadRepr:
     def __repr__(self):
@@ -246,13 +276,28 @@ class BadStr(Exception):
         raise RuntimeError("no str")
 
 
-@pytest.mark.parametrize("answer", [BadRepr(), EndlessRepr(), BadIter(), ExitingArray(),
-                                    EndlessItems(), [BadRepr(), 0, 0],
-                                    np.array([BadRepr(), 0, 0], dtype=object),
-                                    np.array([EndlessRepr(), 1, 2], dtype=object)])
+@pytest.mark.parametrize(
+    "answer",
+    [
+        BadRepr(),
+        EndlessRepr(),
+        BadIter(),
+        ExitingArray(),
+        EndlessItems(),
+        [BadRepr(), 0, 0],
+        np.array([BadRepr(), 0, 0], dtype=object),
+        np.array([EndlessRepr(), 1, 2], dtype=object),
+    ],
+)
 def test_answers_whose_repr_or_iteration_fail_are_not_yet(answer):
-    for check in (checks.check_plane, checks.check_reflect, checks.check_bounces,
-                  checks.check_refract, checks.check_schlick, checks.check_aim):
+    for check in (
+        checks.check_plane,
+        checks.check_reflect,
+        checks.check_bounces,
+        checks.check_refract,
+        checks.check_schlick,
+        checks.check_aim,
+    ):
         started = time.monotonic()
         feedback = check(lambda *args: answer, time_limit=LIMIT)
         assert feedback.status == "not yet", (check.__name__, feedback.message)
@@ -263,21 +308,33 @@ def test_answers_whose_repr_or_iteration_fail_are_not_yet(answer):
 def test_an_exception_whose_str_fails():
     def raising(v0, n):
         raise BadStr
+
     feedback = checks.check_reflect(raising)
     assert feedback.status == "not yet" and "raised BadStr on case 1" in feedback.message
 
 
 def test_show_never_raises():
-    for x in (BadRepr(), ExitingArray(), [BadRepr()], "x" * 10**6, list(range(10**5)),
-              np.zeros(10**5), {1: BadRepr()}, (x for x in range(3)), 1 + 1j):
+    for x in (
+        BadRepr(),
+        ExitingArray(),
+        [BadRepr()],
+        "x" * 10**6,
+        list(range(10**5)),
+        np.zeros(10**5),
+        {1: BadRepr()},
+        (x for x in range(3)),
+        1 + 1j,
+    ):
         text = checks._show(x)
         assert isinstance(text, str) and len(text) <= 120
 
 
 # === Complex numbers are never right === #
 
+
 def plus_j(f, j=5j):
     """f's answer with j added to its numbers, in the shape f gives them."""
+
     def g(*args):
         got = f(*args)
         if got is None:
@@ -287,6 +344,7 @@ def plus_j(f, j=5j):
         if isinstance(got, tuple):
             return (got[0] + j, got[1] + j, got[2] + j)
         return got + j
+
     return g
 
 
@@ -297,18 +355,22 @@ def snell_dir(v0, n, eta):
 
 def aim(scene, p0):
     from lesson.course.widgets import search_aim
+
     return np.array([*search_aim(scene, p0)[:2], -1.0])
 
 
-@pytest.mark.parametrize("check, right", [
-    (checks.check_plane, lesson.intersect_plane),
-    (checks.check_sphere, lesson.intersect_sphere),
-    (checks.check_triangle, lesson.intersect_triangle),
-    (checks.check_reflect, right_reflect),
-    (checks.check_refract, snell_dir),
-    (checks.check_schlick, lesson.schlick),
-    (checks.check_aim, aim),
-])
+@pytest.mark.parametrize(
+    "check, right",
+    [
+        (checks.check_plane, lesson.intersect_plane),
+        (checks.check_sphere, lesson.intersect_sphere),
+        (checks.check_triangle, lesson.intersect_triangle),
+        (checks.check_reflect, right_reflect),
+        (checks.check_refract, snell_dir),
+        (checks.check_schlick, lesson.schlick),
+        (checks.check_aim, aim),
+    ],
+)
 @pytest.mark.parametrize("j", [5j, 0j])
 def test_complex_answers_are_not_yet(check, right, j):
     assert check(right).status == "correct"
@@ -317,8 +379,9 @@ def test_complex_answers_are_not_yet(check, right, j):
     assert "real numbers" in feedback.message
 
 
-@pytest.mark.parametrize("answer", [[1 + 0j, 0, 0], (np.complex128(1), 0.0, 0.0),
-                                    np.array([1, 0, 0], dtype=object) + 1j])
+@pytest.mark.parametrize(
+    "answer", [[1 + 0j, 0, 0], (np.complex128(1), 0.0, 0.0), np.array([1, 0, 0], dtype=object) + 1j]
+)
 def test_complex_inside_a_list(answer):
     feedback = checks.check_reflect(lambda v0, n: answer)
     assert feedback.status == "not yet" and "real numbers" in feedback.message
@@ -332,6 +395,7 @@ def test_true_is_not_a_number():
 
 # === Bounce sequences: lists, not text or generators === #
 
+
 def endless_generator(*args):
     k = 0
     while True:
@@ -339,11 +403,18 @@ def endless_generator(*args):
         yield k % 2 + 1
 
 
-@pytest.mark.parametrize("answer, words", [
-    ("12", "not a str"), (b"\x01\x02", "not a bytes"), ({1: 2}, "not a dict"),
-    ({1, 2}, "not a set"), (iter([1, 2]), "not a list_iterator"),
-    (map(int, "12"), "not a map"), (range(1, 3), "return a list of triangle numbers"),
-])
+@pytest.mark.parametrize(
+    "answer, words",
+    [
+        ("12", "not a str"),
+        (b"\x01\x02", "not a bytes"),
+        ({1: 2}, "not a dict"),
+        ({1, 2}, "not a set"),
+        (iter([1, 2]), "not a list_iterator"),
+        (map(int, "12"), "not a map"),
+        (range(1, 3), "return a list of triangle numbers"),
+    ],
+)
 def test_bounces_refuse_what_is_not_a_list(answer, words):
     feedback = checks.check_bounces(lambda triangles, p0, v0: answer)
     assert feedback.status == "not yet" and words in feedback.message
@@ -374,12 +445,14 @@ def test_bounces_accept_tuples_and_integer_arrays():
     def right(triangles, p0, v0):
         path = Scene([Triangle(*q) for q in triangles]).trace(p0, v0)
         return [int(h) + 1 for h in path.hits]
+
     assert checks.check_bounces(right).status == "correct"
     assert checks.check_bounces(lambda *a: tuple(right(*a))).status == "correct"
     assert checks.check_bounces(lambda *a: np.array(right(*a), dtype=int)).status == "correct"
 
 
 # === NotImplementedError: the stub, or not === #
+
 
 def test_not_implemented_later_or_from_a_helper_is_not_yet():
     def todo_branch(v0, n):
@@ -394,7 +467,7 @@ def test_not_implemented_later_or_from_a_helper_is_not_yet():
         return helper(v0)
 
     def after_some_work(v0, n):
-        c = v0 @ n
+        c = v0 @ n  # noqa: F841 (some work before the raise)
         raise NotImplementedError("your code here")
 
     later = checks.check_reflect(todo_branch)
@@ -436,6 +509,7 @@ def test_not_a_function(answer):
 
 # === The calling convention === #
 
+
 def test_parameters_named_differently_or_positional_only():
     def renamed(direction, normal):
         return lesson.reflect(direction, normal)
@@ -448,15 +522,19 @@ def test_parameters_named_differently_or_positional_only():
 
     for fn in (renamed, positional_only, with_extra_defaults, lambda *args: lesson.reflect(*args)):
         assert checks.check_reflect(fn).status == "correct"
-    assert checks.check_plane(lambda a, b, c, /: lesson.intersect_plane(a, b, c)).status == \
-        "correct"
+    assert (
+        checks.check_plane(lambda a, b, c, /: lesson.intersect_plane(a, b, c)).status == "correct"
+    )
 
 
-@pytest.mark.parametrize("fn, says", [
-    (lambda v0: v0, "reflect_dir should take (v0, n)"),
-    (lambda v0, n, eta: v0, "reflect_dir should take (v0, n)"),
-    (lambda *, v0, n: v0, "reflect_dir should take (v0, n)"),
-])
+@pytest.mark.parametrize(
+    "fn, says",
+    [
+        (lambda v0: v0, "reflect_dir should take (v0, n)"),
+        (lambda v0, n, eta: v0, "reflect_dir should take (v0, n)"),
+        (lambda *, v0, n: v0, "reflect_dir should take (v0, n)"),
+    ],
+)
 def test_a_wrong_signature_is_named(fn, says):
     feedback = checks.check_reflect(fn)
     assert feedback.status == "not yet" and says in feedback.message
@@ -467,11 +545,13 @@ def test_student_output_is_fine(capsys):
     def chatty(v0, n):
         print("computing", v0)
         return lesson.reflect(v0, n)
+
     assert checks.check_reflect(chatty).status == "correct"
     assert "computing" in capsys.readouterr().out
 
 
 # === In a real Jupyter kernel === #
+
 
 def test_an_endless_loop_in_a_jupyter_kernel():
     nbformat = pytest.importorskip("nbformat")
@@ -479,19 +559,24 @@ def test_an_endless_loop_in_a_jupyter_kernel():
     from pathlib import Path
 
     root = Path(checks.__file__).resolve().parent.parent
-    nb = nbformat.v4.new_notebook(cells=[
-        nbformat.v4.new_code_cell(f"import sys; sys.path.insert(0, {str(root)!r})\n"
-                                  "from lesson.course import checks\n"
-                                  "def reflect_dir(v0, n):\n"
-                                  "    while True:\n"
-                                  "        try:\n"
-                                  "            pass\n"
-                                  "        except BaseException:\n"
-                                  "            pass\n"
-                                  "checks.check_reflect(reflect_dir, time_limit=0.5)"),
-        nbformat.v4.new_code_cell("import lesson\n"
-                                  "checks.check_reflect(lambda v0, n: lesson.reflect(v0, n))"),
-    ])
+    nb = nbformat.v4.new_notebook(
+        cells=[
+            nbformat.v4.new_code_cell(
+                f"import sys; sys.path.insert(0, {str(root)!r})\n"
+                "from lesson.course import checks\n"
+                "def reflect_dir(v0, n):\n"
+                "    while True:\n"
+                "        try:\n"
+                "            pass\n"
+                "        except BaseException:\n"
+                "            pass\n"
+                "checks.check_reflect(reflect_dir, time_limit=0.5)"
+            ),
+            nbformat.v4.new_code_cell(
+                "import lesson\nchecks.check_reflect(lambda v0, n: lesson.reflect(v0, n))"
+            ),
+        ]
+    )
     nbclient.NotebookClient(nb, timeout=60, kernel_name="python3").execute()
     first = nb.cells[0].outputs[0]["data"]["text/plain"]
     second = nb.cells[1].outputs[0]["data"]["text/plain"]

@@ -19,9 +19,7 @@ from pathlib import Path
 import pytest
 
 from lesson import cli
-
 from lesson.numerics import report, tables
-
 from lesson.tracer import scenefile
 from lesson.tracer.scenefile import MAX_BOUNCES, MAX_BYTES, SceneFileError, load_scene
 
@@ -31,16 +29,23 @@ ENV.pop("LESSON_DEBUG", None)
 
 GOOD = {
     "description": "Two mirror spheres",
-    "objects": [{"type": "sphere", "center": [0, 0, 0], "r": 1},
-                {"type": "sphere", "center": [3, 0, 0], "r": 1}],
+    "objects": [
+        {"type": "sphere", "center": [0, 0, 0], "r": 1},
+        {"type": "sphere", "center": [3, 0, 0], "r": 1},
+    ],
     "ray": {"p0": [1.5, 0.5, 0], "v0": [1, 0, 0]},
     "max_bounces": 10,
 }
 GOOD_TEXT = json.dumps(GOOD)
 # Two parallel mirrors and a ray at right angles to them: it never escapes.
-TRAPPED = {"objects": [{"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]},
-                       {"type": "plane", "point": [0, 0, 1], "normal": [0, 0, 1]}],
-           "ray": {"p0": [0.3, 0.2, 0.5], "v0": [0, 0, 1]}, "max_bounces": 1000}
+TRAPPED = {
+    "objects": [
+        {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]},
+        {"type": "plane", "point": [0, 0, 1], "normal": [0, 0, 1]},
+    ],
+    "ray": {"p0": [0.3, 0.2, 0.5], "v0": [0, 0, 1]},
+    "max_bounces": 1000,
+}
 
 
 def good_output():
@@ -100,16 +105,24 @@ def subprocess_lesson(*args, **kw):
 UMLAUT = {**GOOD, "description": "Zwei Spiegelkugeln, gemäß Übung 6 – ≥ 2 Stöße"}
 
 
-@pytest.mark.parametrize("encode", [
-    lambda t: t.encode("utf-8"),
-    lambda t: b"\xef\xbb\xbf" + t.encode("utf-8"),      # Notepad's UTF-8 with a BOM
-    lambda t: t.encode("utf-16"),                         # PowerShell's >: BOM + UTF-16 LE
-    lambda t: b"\xfe\xff" + t.encode("utf-16-be"),
-    lambda t: b"\xff\xfe" + t.encode("utf-16-le"),
-    lambda t: t.encode("utf-32"),
-    lambda t: b"\xef\xbb\xbf" + json.dumps(json.loads(t), indent=2, ensure_ascii=False)
-    .replace("\n", "\r\n").encode("utf-8"),                   # Notepad: a BOM and CRLF
-], ids=["utf8", "utf8-bom", "utf16", "utf16-be", "utf16-le", "utf32", "utf8-bom-crlf"])
+@pytest.mark.parametrize(
+    "encode",
+    [
+        lambda t: t.encode("utf-8"),
+        lambda t: b"\xef\xbb\xbf" + t.encode("utf-8"),  # Notepad's UTF-8 with a BOM
+        lambda t: t.encode("utf-16"),  # PowerShell's >: BOM + UTF-16 LE
+        lambda t: b"\xfe\xff" + t.encode("utf-16-be"),
+        lambda t: b"\xff\xfe" + t.encode("utf-16-le"),
+        lambda t: t.encode("utf-32"),
+        lambda t: (
+            b"\xef\xbb\xbf"
+            + json.dumps(json.loads(t), indent=2, ensure_ascii=False)
+            .replace("\n", "\r\n")
+            .encode("utf-8")
+        ),  # Notepad: a BOM and CRLF
+    ],
+    ids=["utf8", "utf8-bom", "utf16", "utf16-be", "utf16-le", "utf32", "utf8-bom-crlf"],
+)
 def test_encodings_give_the_right_answer(encode):
     expected = good_output()
     assert expected[0] == 0 and "bounce(s)" in expected[1]
@@ -135,10 +148,10 @@ BINARY = [
     os.urandom(4096).replace(b"\xef\xbb\xbf", b"").lstrip(b"\xff\xfe\x00"),
     b"\x7fELF\x02\x01\x01" + b"\x00" * 64,
     json.dumps({**GOOD, "description": "gemäß"}, ensure_ascii=False).encode("latin-1"),
-    json.dumps(GOOD).encode("utf-16-le"),                       # UTF-16 without a BOM
-    b"\xff\xfe" + b"\x00\xd8" + b"{\x00}\x00",                  # UTF-16 with a lone surrogate
+    json.dumps(GOOD).encode("utf-16-le"),  # UTF-16 without a BOM
+    b"\xff\xfe" + b"\x00\xd8" + b"{\x00}\x00",  # UTF-16 with a lone surrogate
     b"\xef\xbb\xbf\xc3\x28",
-    b"{\"objects\": \xc0\xaf}",                                 # overlong UTF-8
+    b'{"objects": \xc0\xaf}',  # overlong UTF-8
 ]
 
 
@@ -148,16 +161,25 @@ def test_binary_junk_is_a_clear_error(data):
     assert_one_line_error(*cli_run(path), name=path)
 
 
-@pytest.mark.parametrize("data, word", [(b"", "empty"), (b"   \n\t ", "empty"),
-                                        (b"\xef\xbb\xbf", "empty"), (b"\x00" * 100, "UTF"),
-                                        (b"{", "JSON"), (b"{}}", "JSON"),
-                                        (b'{"objects": [], "ray": 1} trailing', "JSON")])
+@pytest.mark.parametrize(
+    "data, word",
+    [
+        (b"", "empty"),
+        (b"   \n\t ", "empty"),
+        (b"\xef\xbb\xbf", "empty"),
+        (b"\x00" * 100, "UTF"),
+        (b"{", "JSON"),
+        (b"{}}", "JSON"),
+        (b'{"objects": [], "ray": 1} trailing', "JSON"),
+    ],
+)
 def test_empty_and_truncated(data, word):
     path = write(data)
     assert_one_line_error(*cli_run(path), word, name=path)
 
 
 # === Valid but hostile JSON === #
+
 
 def hostile(path, value):
     """GOOD with the field at `path` (a tuple of keys) set to the JSON text `value`."""
@@ -175,55 +197,94 @@ P0 = ("ray", "p0")
 DIGITS_400 = "9" * 400
 HOSTILE = [
     # numbers as strings, booleans, null, containers where a number belongs
-    (R, '"1"', "number"), (R, "true", "number"), (R, "false", "number"), (R, "null", "number"),
-    (R, "[1]", "number"), (R, "{}", "number"), (R, '"1e400"', "number"),
-    (("objects", 0, "glass"), "true", "number"), (("objects", 0, "glass"), '"1.5"', "number"),
+    (R, '"1"', "number"),
+    (R, "true", "number"),
+    (R, "false", "number"),
+    (R, "null", "number"),
+    (R, "[1]", "number"),
+    (R, "{}", "number"),
+    (R, '"1e400"', "number"),
+    (("objects", 0, "glass"), "true", "number"),
+    (("objects", 0, "glass"), '"1.5"', "number"),
     (("objects", 0, "glass"), "false", "number"),
-    (P0, '["1", 0, 0]', "number"), (P0, "[true, 0, 0]", "number"), (P0, '"1, 0, 0"', "three"),
-    (P0, "[1, 0]", "three"), (P0, "[1, 0, 0, 0]", "three"), (P0, "[[1, 0, 0]]", "three"),
-    (P0, "{\"x\": 1, \"y\": 2, \"z\": 3}", "three"), (P0, "[null, 0, 0]", "number"),
-    (("ray", "v0"), "[0, 0, 0]", "zero"), (("ray", "v0"), "[0.0, -0.0, 0]", "zero"),
+    (P0, '["1", 0, 0]', "number"),
+    (P0, "[true, 0, 0]", "number"),
+    (P0, '"1, 0, 0"', "three"),
+    (P0, "[1, 0]", "three"),
+    (P0, "[1, 0, 0, 0]", "three"),
+    (P0, "[[1, 0, 0]]", "three"),
+    (P0, '{"x": 1, "y": 2, "z": 3}', "three"),
+    (P0, "[null, 0, 0]", "number"),
+    (("ray", "v0"), "[0, 0, 0]", "zero"),
+    (("ray", "v0"), "[0.0, -0.0, 0]", "zero"),
     (("objects", 1, "center"), "[" * 40 + "0" + "]" * 40, "three"),
     (("objects", 1, "center"), "[[0, 0, 0]]", "three"),
     # too large to be a float64
-    (R, DIGITS_400, "too large"), (R, "-" + DIGITS_400, "too large"), (P0, f"[1, {DIGITS_400}, 0]",
-                                                                       "too large"),
-    (R, "1" * 5000, "too large"), (R, "9" * 100_000, "too large"), (R, "1e400", "too large"),
-    (R, "-1e400", "too large"), (P0, "[1e309, 0, 0]", "too large"),
+    (R, DIGITS_400, "too large"),
+    (R, "-" + DIGITS_400, "too large"),
+    (P0, f"[1, {DIGITS_400}, 0]", "too large"),
+    (R, "1" * 5000, "too large"),
+    (R, "9" * 100_000, "too large"),
+    (R, "1e400", "too large"),
+    (R, "-1e400", "too large"),
+    (P0, "[1e309, 0, 0]", "too large"),
     (R, "1" * 320, "too large"),
     # NaN and Infinity: Python's json takes them, a scene file must not
-    (R, "NaN", "NaN"), (R, "Infinity", "Infinity"), (P0, "[-Infinity, 0, 0]", "Infinity"),
+    (R, "NaN", "NaN"),
+    (R, "Infinity", "Infinity"),
+    (P0, "[-Infinity, 0, 0]", "Infinity"),
     # type: a list, an object, a number, a wrong case, missing
-    (("objects", 0, "type"), '["sphere"]', "type"), (("objects", 0, "type"), '{"a": 1}', "type"),
-    (("objects", 0, "type"), "1", "type"), (("objects", 0, "type"), '"Sphere"', "type"),
-    (("objects", 0, "type"), "null", "type"), (("objects", 0, "type"), "true", "type"),
-    (("objects", 0), "[]", "objects[0]"), (("objects", 0), '"sphere"', "objects[0]"),
-    (("objects", 0), "null", "objects[0]"), (("objects",), '{"type": "sphere"}', "objects"),
-    (("objects",), '"many"', "objects"), (("ray",), "[[0, 0, 0], [1, 0, 0]]", "ray"),
+    (("objects", 0, "type"), '["sphere"]', "type"),
+    (("objects", 0, "type"), '{"a": 1}', "type"),
+    (("objects", 0, "type"), "1", "type"),
+    (("objects", 0, "type"), '"Sphere"', "type"),
+    (("objects", 0, "type"), "null", "type"),
+    (("objects", 0, "type"), "true", "type"),
+    (("objects", 0), "[]", "objects[0]"),
+    (("objects", 0), '"sphere"', "objects[0]"),
+    (("objects", 0), "null", "objects[0]"),
+    (("objects",), '{"type": "sphere"}', "objects"),
+    (("objects",), '"many"', "objects"),
+    (("ray",), "[[0, 0, 0], [1, 0, 0]]", "ray"),
     (("ray",), '{"p0": [0, 0, 0], "v0": [1, 0, 0], "p1": 1}', "ray"),
     # methods and spawn
-    (("methods",), "[]", "methods"), (("methods",), '"robust"', "methods"),
-    (("methods",), "true", "methods"), (("methods",), '{"sphere": ["robust"]}', "methods"),
-    (("methods",), '{"sphere": {"a": 1}}', "methods"), (("methods",), '{"sphere": 1}', "methods"),
-    (("methods",), '{"sphere": "guess"}', "methods"), (("methods",), '{"cube": "robust"}', "cube"),
+    (("methods",), "[]", "methods"),
+    (("methods",), '"robust"', "methods"),
+    (("methods",), "true", "methods"),
+    (("methods",), '{"sphere": ["robust"]}', "methods"),
+    (("methods",), '{"sphere": {"a": 1}}', "methods"),
+    (("methods",), '{"sphere": 1}', "methods"),
+    (("methods",), '{"sphere": "guess"}', "methods"),
+    (("methods",), '{"cube": "robust"}', "cube"),
     (("methods",), '{"sphere": null}', "methods"),
-    (("spawn",), "[\"exclude\"]", "spawn"), (("spawn",), '{"a": 1}', "spawn"),
-    (("spawn",), "1", "spawn"), (("spawn",), "null", "spawn"), (("spawn",), '"jiggle"', "spawn"),
+    (("spawn",), '["exclude"]', "spawn"),
+    (("spawn",), '{"a": 1}', "spawn"),
+    (("spawn",), "1", "spawn"),
+    (("spawn",), "null", "spawn"),
+    (("spawn",), '"jiggle"', "spawn"),
     # max_bounces: float, bool, string, huge, negative
-    (("max_bounces",), "10.0", "max_bounces"), (("max_bounces",), "1e3", "max_bounces"),
-    (("max_bounces",), "true", "max_bounces"), (("max_bounces",), '"10"', "max_bounces"),
-    (("max_bounces",), "-1", "max_bounces"), (("max_bounces",), str(MAX_BOUNCES + 1), str(MAX_BOUNCES)),
-    (("max_bounces",), "1" * 30, "max_bounces"), (("max_bounces",), "9" * 5000, "max_bounces"),
-    (("max_bounces",), "null", "max_bounces"), (("max_bounces",), "[]", "max_bounces"),
-    (("max_bounces",), "NaN", "NaN"), (("max_bounces",), "1e400", "max_bounces"),
+    (("max_bounces",), "10.0", "max_bounces"),
+    (("max_bounces",), "1e3", "max_bounces"),
+    (("max_bounces",), "true", "max_bounces"),
+    (("max_bounces",), '"10"', "max_bounces"),
+    (("max_bounces",), "-1", "max_bounces"),
+    (("max_bounces",), str(MAX_BOUNCES + 1), str(MAX_BOUNCES)),
+    (("max_bounces",), "1" * 30, "max_bounces"),
+    (("max_bounces",), "9" * 5000, "max_bounces"),
+    (("max_bounces",), "null", "max_bounces"),
+    (("max_bounces",), "[]", "max_bounces"),
+    (("max_bounces",), "NaN", "NaN"),
+    (("max_bounces",), "1e400", "max_bounces"),
     # duplicate keys, a description that is not text
     (("objects", 0), '{"type": "sphere", "center": [0, 0, 0], "r": 1, "r": 2}', "twice"),
-    (("description",), "[1, 2]", "description"), (("description",), "1", "description"),
+    (("description",), "[1, 2]", "description"),
+    (("description",), "1", "description"),
 ]
 
 
-@pytest.mark.parametrize("path, value, word", HOSTILE,
-                         ids=[f"{'.'.join(map(str, p))}={v[:24]}" for p, v, _ in HOSTILE])
+@pytest.mark.parametrize(
+    "path, value, word", HOSTILE, ids=[f"{'.'.join(map(str, p))}={v[:24]}" for p, v, _ in HOSTILE]
+)
 def test_hostile_json_is_one_line_naming_file_and_field(path, value, word):
     scene = write(hostile(path, value))
     status, out, err = cli_run(scene)
@@ -235,8 +296,12 @@ def test_hostile_json_is_one_line_naming_file_and_field(path, value, word):
 
 @pytest.mark.parametrize("depth", [1_000, 100_000, 1_000_000])
 def test_deep_nesting(depth):
-    for text in ("[" * depth + "]" * depth, '{"a":' * depth + "1" + "}" * depth,
-                 hostile(R, "[" * depth + "]" * depth).decode(), "[" * depth):
+    for text in (
+        "[" * depth + "]" * depth,
+        '{"a":' * depth + "1" + "}" * depth,
+        hostile(R, "[" * depth + "]" * depth).decode(),
+        "[" * depth,
+    ):
         path = write(text.encode())
         assert_one_line_error(*cli_run(path), name=path)
 
@@ -269,6 +334,7 @@ def test_load_scene_returns_floats_and_names_the_file(tmp_path):
 
 # === Huge inputs === #
 
+
 def test_file_over_the_limit_is_refused(tmp_path):
     path = tmp_path / "huge.json"
     with open(path, "wb") as f:  # sparse: MAX_BYTES + 1 bytes, almost all of them NUL
@@ -299,6 +365,7 @@ def test_dev_null_is_empty():
 
 
 # === Paths: directories, FIFOs, permissions, odd names, stdin === #
+
 
 def test_directory(tmp_path):
     assert_one_line_error(*cli_run(tmp_path), "directory", name=tmp_path)
@@ -362,9 +429,19 @@ def test_fifo_with_a_writer(tmp_path):
     assert got == good_output()
 
 
-@pytest.mark.parametrize("name", ["with space.json", "umlaut-äöü.json", "quote'\"s.json",
-                                  "-dash.json", "new\nline.json", "tab\there.json",
-                                  "back\\slash.json", "emoji-\U0001F600.json"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "with space.json",
+        "umlaut-äöü.json",
+        "quote'\"s.json",
+        "-dash.json",
+        "new\nline.json",
+        "tab\there.json",
+        "back\\slash.json",
+        "emoji-\U0001f600.json",
+    ],
+)
 def test_odd_file_names(tmp_path, name):
     path = tmp_path / name
     path.write_text(GOOD_TEXT)
@@ -412,12 +489,23 @@ def test_shipped_examples_by_name_only():
 
 # === Arguments === #
 
-BAD_OPTIONS = [("--digits", "-1"), ("--digits", "18"), ("--digits", "1000000000"),
-               ("--digits", "9" * 5000), ("--digits", "abc"), ("--digits", "1e3"),
-               ("--digits", "4.5"), ("--digits", ""),
-               ("--max-bounces", "-1"), ("--max-bounces", str(MAX_BOUNCES + 1)),
-               ("--max-bounces", "10" + "0" * 100), ("--max-bounces", "1.5"),
-               ("--max-bounces", "lots"), ("--max-bounces", "nan"), ("--max-bounces", "inf")]
+BAD_OPTIONS = [
+    ("--digits", "-1"),
+    ("--digits", "18"),
+    ("--digits", "1000000000"),
+    ("--digits", "9" * 5000),
+    ("--digits", "abc"),
+    ("--digits", "1e3"),
+    ("--digits", "4.5"),
+    ("--digits", ""),
+    ("--max-bounces", "-1"),
+    ("--max-bounces", str(MAX_BOUNCES + 1)),
+    ("--max-bounces", "10" + "0" * 100),
+    ("--max-bounces", "1.5"),
+    ("--max-bounces", "lots"),
+    ("--max-bounces", "nan"),
+    ("--max-bounces", "inf"),
+]
 
 
 @pytest.mark.parametrize("option, value", BAD_OPTIONS)
@@ -439,8 +527,17 @@ def test_good_options_at_their_limits():
     assert status == 0 and out.startswith("0 bounce(s)")
 
 
-@pytest.mark.parametrize("argv", [[], ["trace"], ["frobnicate"], ["trace", "a", "b"],
-                                  ["trace", "exercise4", "--colour"], ["report", "--rays"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [],
+        ["trace"],
+        ["frobnicate"],
+        ["trace", "a", "b"],
+        ["trace", "exercise4", "--colour"],
+        ["report", "--rays"],
+    ],
+)
 def test_usage_errors_are_one_line(argv, capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(argv)
@@ -449,6 +546,7 @@ def test_usage_errors_are_one_line(argv, capsys):
 
 
 # === The trapped ray, Ctrl-C === #
+
 
 def test_trapped_ray_stops_at_max_bounces():
     status, out, err = cli_run(write(json.dumps(TRAPPED).encode()))
@@ -467,11 +565,14 @@ def test_trapped_ray_beyond_the_limit_is_refused():
 def test_ctrl_c_is_one_line_and_status_130(tmp_path):
     path = tmp_path / "trapped.json"
     path.write_text(json.dumps({**TRAPPED, "max_bounces": MAX_BOUNCES}))
-    code = ("import sys, lesson.cli\n"
-            "sys.stderr.write('ready\\n'); sys.stderr.flush()\n"
-            f"raise SystemExit(lesson.cli.main(['trace', {str(path)!r}]))\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+    code = (
+        "import sys, lesson.cli\n"
+        "sys.stderr.write('ready\\n'); sys.stderr.flush()\n"
+        f"raise SystemExit(lesson.cli.main(['trace', {str(path)!r}]))\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     assert proc.stderr.readline() == b"ready\n"
     time.sleep(0.7)  # well inside the trace (over a minute at the limit)
     proc.send_signal(signal.SIGINT)
@@ -482,12 +583,17 @@ def test_ctrl_c_is_one_line_and_status_130(tmp_path):
 
 # === Output: a reader that goes away, strict JSON === #
 
+
 @pytest.mark.parametrize("extra", [[], ["--json"]])
 def test_broken_pipe_is_a_quiet_exit(tmp_path, extra):
     path = tmp_path / "trapped.json"
     path.write_text(json.dumps({**TRAPPED, "max_bounces": 3000}))  # 200 kB > a pipe
-    proc = subprocess.Popen([sys.executable, "-m", "lesson", "trace", str(path), *extra],
-                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lesson", "trace", str(path), *extra],
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     first = proc.stdout.readline()
     assert first
     proc.stdout.close()
@@ -500,6 +606,7 @@ def test_broken_pipe_is_a_quiet_exit(tmp_path, extra):
 def _strict(text):
     def refuse(token):
         raise ValueError(token)
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -508,16 +615,29 @@ def test_json_output_is_strict(scene):
     if scene == "trapped":
         scene = write(json.dumps(TRAPPED).encode())
     elif scene == "far":
-        scene = write(json.dumps({
-            "objects": [{"type": "sphere", "center": [1e150, 0, 0], "r": 1e149},
-                        {"type": "plane", "point": [0, 0, -1e300], "normal": [0, 0, 1]}],
-            "ray": {"p0": [0, 0, 0], "v0": [1, 1e-300, -1e-300]}}).encode())
+        scene = write(
+            json.dumps(
+                {
+                    "objects": [
+                        {"type": "sphere", "center": [1e150, 0, 0], "r": 1e149},
+                        {"type": "plane", "point": [0, 0, -1e300], "normal": [0, 0, 1]},
+                    ],
+                    "ray": {"p0": [0, 0, 0], "v0": [1, 1e-300, -1e-300]},
+                }
+            ).encode()
+        )
     elif scene == "glass":
-        scene = write(json.dumps({
-            "objects": [{"type": "sphere", "center": [0, 0, 0], "r": 1, "glass": 1.5},
-                        {"type": "triangle", "q1": [-5, -5, 5], "q2": [5, -5, 5],
-                         "q3": [0, 5, 5]}],
-            "ray": {"p0": [0.3, 0.1, -4], "v0": [0, 0, 1]}}).encode())
+        scene = write(
+            json.dumps(
+                {
+                    "objects": [
+                        {"type": "sphere", "center": [0, 0, 0], "r": 1, "glass": 1.5},
+                        {"type": "triangle", "q1": [-5, -5, 5], "q2": [5, -5, 5], "q3": [0, 5, 5]},
+                    ],
+                    "ray": {"p0": [0.3, 0.1, -4], "v0": [0, 0, 1]},
+                }
+            ).encode()
+        )
     status, out, err = cli_run(scene, "--json")
     assert status == 0, err
     data = _strict(out)
@@ -525,10 +645,17 @@ def test_json_output_is_strict(scene):
 
 
 def test_overflowing_trace_is_an_error_not_bad_json():
-    scene = write(json.dumps({
-        "objects": [{"type": "plane", "point": [0, 0, 1.7e308], "normal": [0, 1e-300, 1]},
-                    {"type": "plane", "point": [0, 0, -1.7e308], "normal": [0, 0, 1]}],
-        "ray": {"p0": [1.7e308, -1.7e308, 0], "v0": [-1, 1, 1]}}).encode())
+    scene = write(
+        json.dumps(
+            {
+                "objects": [
+                    {"type": "plane", "point": [0, 0, 1.7e308], "normal": [0, 1e-300, 1]},
+                    {"type": "plane", "point": [0, 0, -1.7e308], "normal": [0, 0, 1]},
+                ],
+                "ray": {"p0": [1.7e308, -1.7e308, 0], "v0": [-1, 1, 1]},
+            }
+        ).encode()
+    )
     status, out, err = cli_run(scene, "--json")
     if status == 0:
         _strict(out)
@@ -537,6 +664,7 @@ def test_overflowing_trace_is_an_error_not_bad_json():
 
 
 # === A bug is one line that says so === #
+
 
 def test_an_internal_error_is_one_line_that_says_bug(monkeypatch):
     from lesson.tracer.scene import Scene
@@ -555,10 +683,12 @@ def test_an_internal_error_is_one_line_that_says_bug(monkeypatch):
 
 # === python -m lesson report: checks before the run === #
 
+
 @pytest.fixture
 def no_build(monkeypatch):
     def build(*a, **kw):
         raise AssertionError("the report ran before its arguments were checked")
+
     monkeypatch.setattr(report, "build", build)
 
 
@@ -575,8 +705,9 @@ def report_main(*args):
     return status, err.getvalue()
 
 
-@pytest.mark.parametrize("rays", ["0", "-1", "-1000", "1", "9", "99", "abc", "1e6", "1.5",
-                                  str(10**12), "9" * 5000, ""])
+@pytest.mark.parametrize(
+    "rays", ["0", "-1", "-1000", "1", "9", "99", "abc", "1e6", "1.5", str(10**12), "9" * 5000, ""]
+)
 def test_report_bad_rays(rays, no_build):
     status, err = report_main("--quick", "--rays", rays)
     assert status == 2 and err.count("\n") == 1 and "rays" in err
@@ -587,10 +718,15 @@ def test_report_out_checked_before_the_run(tmp_path, no_build):
     a_file.write_text("x")
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "report.md").mkdir()
-    for out, word in [(a_file, "not a directory"), (a_file / "sub", "is a file"),
-                      (a_file / "sub" / "deeper", "is a file"), ("", "empty"),
-                      ("/proc/lesson-cannot-be-here", "cannot"),
-                      (tmp_path / "taken", "report.md"), ("bad\x00name", "out")]:
+    for out, word in [
+        (a_file, "not a directory"),
+        (a_file / "sub", "is a file"),
+        (a_file / "sub" / "deeper", "is a file"),
+        ("", "empty"),
+        ("/proc/lesson-cannot-be-here", "cannot"),
+        (tmp_path / "taken", "report.md"),
+        ("bad\x00name", "out"),
+    ]:
         start = time.perf_counter()
         status, err = report_main("--quick", "--out", out)
         assert status == 2 and err.count("\n") == 1 and "--out" in err and word in err, err
@@ -609,8 +745,9 @@ def test_report_out_unwritable(tmp_path, no_build):
 
 def test_report_without_mpmath_in_process(monkeypatch, no_build):
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "mpmath" else real(name, *a))
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "mpmath" else real(name, *a)
+    )
     status, err = report_main("--quick")
     assert status == 2
     assert err == 'error: the report needs mpmath: pip install "lesson[report]"\n'
@@ -632,8 +769,9 @@ runpy.run_module("lesson", run_name="__main__", alter_sys=True)
 def test_report_without_mpmath_in_a_fresh_process():
     code = BLOCK.format(blocked={"mpmath"}, argv=["report", "--quick"])
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True,
-                          timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode == 2
     assert proc.stderr == 'error: the report needs mpmath: pip install "lesson[report]"\n'
     assert proc.stdout == ""
@@ -641,8 +779,11 @@ def test_report_without_mpmath_in_a_fresh_process():
 
 
 def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "build", lambda **kw: {"fake": True, "err": float("nan"),
-                                                        "cond": [float("inf"), -float("inf")]})
+    monkeypatch.setattr(
+        report,
+        "build",
+        lambda **kw: {"fake": True, "err": float("nan"), "cond": [float("inf"), -float("inf")]},
+    )
     monkeypatch.setattr(tables, "render", lambda results: "# the report")
     monkeypatch.setattr(tables, "plot", lambda *a: pytest.fail("plotted without matplotlib"))
     real = cli._have
@@ -652,7 +793,10 @@ def test_report_without_matplotlib_skips_the_plot(tmp_path, monkeypatch):
     assert (tmp_path / "out" / "report.md").read_text() == "# the report\n"
     # strict JSON: no NaN / Infinity tokens
     assert _strict((tmp_path / "out" / "results.json").read_text()) == {
-        "fake": True, "err": "nan", "cond": ["inf", "-inf"]}
+        "fake": True,
+        "err": "nan",
+        "cond": ["inf", "-inf"],
+    }
     assert not (tmp_path / "out" / "error_vs_time.png").exists()
     assert 'pip install "lesson[plot]"' in err and "Traceback" not in err
 
@@ -669,8 +813,13 @@ def test_readme_and_docstring_say_the_same_about_mpmath():
 @pytest.mark.parametrize("extra", [[], ["--json"]])
 def test_full_disk_is_one_line(extra):
     with open("/dev/full", "wb") as full:
-        proc = subprocess.run([sys.executable, "-m", "lesson", "trace", "exercise4", *extra],
-                              env=ENV, stdout=full, stderr=subprocess.PIPE, timeout=60)
+        proc = subprocess.run(
+            [sys.executable, "-m", "lesson", "trace", "exercise4", *extra],
+            env=ENV,
+            stdout=full,
+            stderr=subprocess.PIPE,
+            timeout=60,
+        )
     assert proc.returncode == 2
     assert proc.stderr == b"error: cannot write the output (No space left on device)\n"
 

@@ -34,11 +34,15 @@ def finite_hit(hit):
 
 # === Plane === #
 
-@pytest.mark.parametrize("p0, v0, n", [
-    ((3.0, -2.0, 7.5), (1.0, 4.0, 0.0), (0.0, 0.0, 2.0)),       # above the plane z = 0
-    ((1.0, 1.0, -4.0), (2.0, -2.0, 3.0), (1.0, 1.0, 0.0)),      # v0 . n = 0, off the plane
-    ((-6.0, 5.0, 1.25), (-3.0, 0.0, 6.0), (2.0, -7.0, 1.0)),    # tilted normal, v0 . n = 0
-])
+
+@pytest.mark.parametrize(
+    "p0, v0, n",
+    [
+        ((3.0, -2.0, 7.5), (1.0, 4.0, 0.0), (0.0, 0.0, 2.0)),  # above the plane z = 0
+        ((1.0, 1.0, -4.0), (2.0, -2.0, 3.0), (1.0, 1.0, 0.0)),  # v0 . n = 0, off the plane
+        ((-6.0, 5.0, 1.25), (-3.0, 0.0, 6.0), (2.0, -7.0, 1.0)),  # tilted normal, v0 . n = 0
+    ],
+)
 def test_ray_parallel_to_plane_misses(p0, v0, n):
     assert np.dot(v0, n) == 0 and np.dot(p0, n) != 0
     assert lesson.intersect_plane(p0, v0, n) is None
@@ -48,10 +52,13 @@ def test_ray_parallel_to_plane_misses(p0, v0, n):
     assert plane.plane_t(np.array(p0), vu, np.zeros(3), np.array(n, float)) == np.inf
 
 
-@pytest.mark.parametrize("p0, v0, n", [
-    ((3.0, -2.0, 0.0), (1.0, 4.0, 0.0), (0.0, 0.0, 1.0)),     # in the plane z = 0
-    ((2.0, 2.0, 3.0), (1.0, -1.0, 5.0), (1.0, 1.0, 0.0)),     # in the plane x + y = 0
-])
+@pytest.mark.parametrize(
+    "p0, v0, n",
+    [
+        ((3.0, -2.0, 0.0), (1.0, 4.0, 0.0), (0.0, 0.0, 1.0)),  # in the plane z = 0
+        ((2.0, 2.0, 3.0), (1.0, -1.0, 5.0), (1.0, 1.0, 0.0)),  # in the plane x + y = 0
+    ],
+)
 def test_ray_in_plane_misses(p0, v0, n):
     p0 = np.array(p0) - (np.dot(p0, n) / np.dot(n, n)) * np.array(n)  # onto the plane
     assert np.dot(p0, n) == 0 and np.dot(v0, n) == 0
@@ -80,7 +87,9 @@ def test_nearly_parallel_ray_hits_far_away_on_the_plane():
 
 
 def test_plane_scene_with_parallel_ray_has_no_events():
-    scene = lesson.Scene([lesson.Plane((0, 0, -1.5), (0, 0, 1)), lesson.Plane((0, 0, 4), (0, 0, 1))])
+    scene = lesson.Scene(
+        [lesson.Plane((0, 0, -1.5), (0, 0, 1)), lesson.Plane((0, 0, 4), (0, 0, 1))]
+    )
     assert len(scene.trace((0.3, -2, 0.5), (1, 1, 0))) == 0
     paths = scene.trace_many([(0.3, -2, 0.5), (1, 1, 1)], [(1, 1, 0), (0, 1, 0)])
     assert paths.count.tolist() == [0, 0]
@@ -129,12 +138,16 @@ def test_tangent_ray_in_scene_has_no_events():
 
 # === Sphere: starting inside === #
 
+
 @pytest.mark.parametrize("method", sphere.METHODS)
-@pytest.mark.parametrize("center, r, p0, v0", [
-    ((0.0, 0.0, 0.0), 2.0, (0.5, -0.25, 1.0), (1.0, 2.0, -0.5)),
-    ((4.0, -3.0, 7.0), 0.5, (4.1, -3.2, 7.05), (-1.0, 0.0, 3.0)),
-    ((-20.0, 8.0, 1.0), 9.0, (-20.0, 8.0, 1.0), (0.0, 0.0, 1.0)),   # from the centre
-])
+@pytest.mark.parametrize(
+    "center, r, p0, v0",
+    [
+        ((0.0, 0.0, 0.0), 2.0, (0.5, -0.25, 1.0), (1.0, 2.0, -0.5)),
+        ((4.0, -3.0, 7.0), 0.5, (4.1, -3.2, 7.05), (-1.0, 0.0, 3.0)),
+        ((-20.0, 8.0, 1.0), 9.0, (-20.0, 8.0, 1.0), (0.0, 0.0, 1.0)),  # from the centre
+    ],
+)
 def test_inside_start_hits_inner_wall_with_inward_normal(center, r, p0, v0, method):
     hit = finite_hit(lesson.intersect_sphere(p0, v0, r, center, method=method))
     c, p0, vu = np.array(center), np.array(p0), np.array(v0) / np.linalg.norm(v0)
@@ -165,22 +178,32 @@ def test_inside_mirror_sphere_keeps_the_ray_inside():
 
 # === Triangle: rays in its plane === #
 
+
 @pytest.mark.parametrize("method", triangle.METHODS)
-@pytest.mark.parametrize("q1, q2, q3, p0, v0", [
-    # In z = 0, through the middle of the triangle.
-    ((0, 0, 0), (4, 0, 0), (0, 4, 0), (-1, 1, 0), (1, 0, 0)),
-    # In the plane x = z, crossing the triangle.
-    ((0, 0, 0), (2, 0, 2), (0, 3, 0), (-1, 1, -1), (1, 0, 1)),
-    # In the plane y = 5, along an edge.
-    ((1, 5, 1), (6, 5, 1), (1, 5, 4), (-3, 5, 1), (2, 0, 0)),
-])
+@pytest.mark.parametrize(
+    "q1, q2, q3, p0, v0",
+    [
+        # In z = 0, through the middle of the triangle.
+        ((0, 0, 0), (4, 0, 0), (0, 4, 0), (-1, 1, 0), (1, 0, 0)),
+        # In the plane x = z, crossing the triangle.
+        ((0, 0, 0), (2, 0, 2), (0, 3, 0), (-1, 1, -1), (1, 0, 1)),
+        # In the plane y = 5, along an edge.
+        ((1, 5, 1), (6, 5, 1), (1, 5, 4), (-3, 5, 1), (2, 0, 0)),
+    ],
+)
 def test_ray_in_triangle_plane_misses(q1, q2, q3, p0, v0, method):
     n = np.cross(np.subtract(q2, q1), np.subtract(q3, q1))
     assert np.dot(v0, n) == 0 and np.dot(np.subtract(p0, q1), n) == 0
     assert lesson.intersect_triangle(p0, v0, q1, q2, q3, method=method) is None
     vu = np.array(v0, float) / np.linalg.norm(v0)
-    t1, t2, t3 = triangle.triangle_hits(np.array(p0, float), vu, np.array(q1, float),
-                                        np.array(q2, float), np.array(q3, float), method)
+    t1, t2, t3 = triangle.triangle_hits(
+        np.array(p0, float),
+        vu,
+        np.array(q1, float),
+        np.array(q2, float),
+        np.array(q3, float),
+        method,
+    )
     assert t1 == np.inf
 
 
@@ -193,14 +216,14 @@ def test_ray_in_triangle_plane_in_scene_has_no_events():
 
 EDGE_CASES = [
     # (q1, q2, q3), target on the boundary, its (t2, t3)
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (2, 0, 0), (0.5, 0.0)),      # edge q1 q2
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 3, 0), (0.0, 0.75)),     # edge q1 q3
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (1, 3, 0), (0.25, 0.75)),    # edge q2 q3
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 0, 0), (0.0, 0.0)),      # corner q1
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (4, 0, 0), (1.0, 0.0)),      # corner q2
-    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 4, 0), (0.0, 1.0)),      # corner q3
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (2, 0, 0), (0.5, 0.0)),  # edge q1 q2
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 3, 0), (0.0, 0.75)),  # edge q1 q3
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (1, 3, 0), (0.25, 0.75)),  # edge q2 q3
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 0, 0), (0.0, 0.0)),  # corner q1
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (4, 0, 0), (1.0, 0.0)),  # corner q2
+    (((0, 0, 0), (4, 0, 0), (0, 4, 0)), (0, 4, 0), (0.0, 1.0)),  # corner q3
     (((2, -1, 3), (2, 7, 3), (2, -1, -5)), (2, 3, -1), (0.5, 0.5)),  # x = 2, hypotenuse
-    (((2, -1, 3), (2, 7, 3), (2, -1, -5)), (2, 7, 3), (1.0, 0.0)),   # x = 2, corner q2
+    (((2, -1, 3), (2, 7, 3), (2, -1, -5)), (2, 7, 3), (1.0, 0.0)),  # x = 2, corner q2
 ]
 
 

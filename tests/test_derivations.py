@@ -14,13 +14,18 @@ import pytest
 
 sp = pytest.importorskip("sympy")
 
-from lesson import plane, reflection, refraction, sphere, triangle  # noqa: E402
+from lesson import (  # noqa: E402
+    plane,
+    reflectance,  # noqa: E402
+    reflection,
+    refraction,
+    sphere,
+    triangle,
+)
 from lesson.reflectance import fresnel, schlick  # noqa: E402
 from lesson.reflection import reflect  # noqa: E402
-
-from lesson import reflectance  # noqa: E402
-from lesson.symbols import symbols  # noqa: E402
 from lesson.refraction import refract, snell  # noqa: E402
+from lesson.symbols import symbols  # noqa: E402
 
 N = 400
 # Methods that the kernels may offer beyond their default (None: the default only).
@@ -63,6 +68,7 @@ def _finite(*arrays):
 
 # === Plane === #
 
+
 @pytest.mark.parametrize("method", PLANE_METHODS)
 def test_plane_t_matches_derive_t(rng, method):
     d = derived(plane.derive_t)
@@ -74,8 +80,10 @@ def test_plane_t_matches_derive_t(rng, method):
     n = rng.normal(size=(N, 3)) * rng.uniform(0.1, 5, (N, 1))  # any length
     a = rng.uniform(-20, 20, (N, 3))
     kw = _method(method)
-    for want, got in [(t_origin(*_cols(p0, v0, n)), plane.plane_t(p0, v0, np.zeros(3), n, **kw)),
-                      (t_point(*_cols(p0, v0, n, a)), plane.plane_t(p0, v0, a, n, **kw))]:
+    for want, got in [
+        (t_origin(*_cols(p0, v0, n)), plane.plane_t(p0, v0, np.zeros(3), n, **kw)),
+        (t_point(*_cols(p0, v0, n, a)), plane.plane_t(p0, v0, a, n, **kw)),
+    ]:
         ahead = want > 0
         assert 0.2 * N < ahead.sum() < 0.8 * N  # both cases are exercised
         _finite(got[ahead])
@@ -95,6 +103,7 @@ def test_derive_t_solves_its_equation():
 
 
 # === Sphere === #
+
 
 @pytest.mark.parametrize("method", sphere.METHODS)
 def test_sphere_roots_match_derive_quadratic(rng, method):
@@ -136,10 +145,11 @@ def test_derive_quadratic_identities():
     f, v0 = S.p0 - S.center, S.v0
     assert sp.expand(a - v0.dot(v0)) == 0
     assert sp.expand(b - 2 * v0.dot(f)) == 0
-    assert sp.expand(c - (f.dot(f) - S.r ** 2)) == 0
+    assert sp.expand(c - (f.dot(f) - S.r**2)) == 0
 
 
 # === Triangle === #
+
 
 def _triangle_rays(rng, inside):
     q1 = rng.uniform(-5, 5, (N, 3))
@@ -149,8 +159,10 @@ def _triangle_rays(rng, inside):
     t2 = rng.uniform(0.05, 0.9, N)
     t3 = rng.uniform(0.05, 0.95, N) * (0.95 - t2)
     if not inside:
-        t2, t3 = np.where(np.arange(N) % 2, -0.2 - t2, t2), np.where(np.arange(N) % 2, t3,
-                                                                   1.3 - t2 + t3)
+        t2, t3 = (
+            np.where(np.arange(N) % 2, -0.2 - t2, t2),
+            np.where(np.arange(N) % 2, t3, 1.3 - t2 + t3),
+        )
     target = q1 + t2[:, None] * e1 + t3[:, None] * e2
     p0 = target + rng.uniform(-8, 8, (N, 3))
     v0 = (target - p0) * rng.uniform(0.3, 3, (N, 1))  # any length: t1 scales with it
@@ -206,11 +218,13 @@ def test_derive_cramer_identities(rng):
     # And numerically, Cramer and Moeller-Trumbore expressions agree.
     args = _flat(S.p0, S.v0, S.q1, S.q2, S.q3)
     x = list(rng.uniform(-3, 3, 15))
-    np.testing.assert_allclose(sp.lambdify(args, list(d["mt"]))(*x),
-                               sp.lambdify(args, list(d["solution"]))(*x), rtol=1e-10)
+    np.testing.assert_allclose(
+        sp.lambdify(args, list(d["mt"]))(*x), sp.lambdify(args, list(d["solution"]))(*x), rtol=1e-10
+    )
 
 
 # === Reflection === #
+
 
 def test_reflect_matches_derive_reflection(rng):
     d = derived(reflection.derive_reflection)
@@ -222,14 +236,16 @@ def test_reflect_matches_derive_reflection(rng):
     n = rng.normal(size=(N, 3)) * rng.uniform(0.1, 10, (N, 1))
     n_unit = _unit(n)
     want = np.array(formula(*_cols(v, n_unit))).T
-    np.testing.assert_allclose(np.array(split(*_cols(v, n_unit))).T, want, rtol=1e-12,
-                               atol=1e-12)
+    np.testing.assert_allclose(np.array(split(*_cols(v, n_unit))).T, want, rtol=1e-12, atol=1e-12)
     got = reflect(v, n)  # n of any length
     _finite(got)
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
     unit_v = _unit(v)
-    np.testing.assert_allclose(reflection.reflect_unit(unit_v, n_unit),
-                               np.array(formula(*_cols(unit_v, n_unit))).T, atol=1e-12)
+    np.testing.assert_allclose(
+        reflection.reflect_unit(unit_v, n_unit),
+        np.array(formula(*_cols(unit_v, n_unit))).T,
+        atol=1e-12,
+    )
 
 
 def test_derive_reflection_identities():
@@ -241,10 +257,11 @@ def test_derive_reflection_identities():
     assert sp.simplify(d["v_par"].cross(n)) == sp.zeros(3, 1)
     unit = {n[2]: sp.sqrt(1 - n[0] ** 2 - n[1] ** 2)}
     assert sp.simplify(d["v_perp"].dot(n).subs(unit)) == 0
-    assert sp.simplify((d["v_par"] + d["v_perp"] - v0)) == sp.zeros(3, 1)
+    assert sp.simplify(d["v_par"] + d["v_perp"] - v0) == sp.zeros(3, 1)
 
 
 # === Refraction === #
+
 
 def _refraction_rays(rng, eta_range=(0.4, 2.5)):
     n = _unit(rng.normal(size=(N, 3)))
@@ -317,6 +334,7 @@ def test_derive_snell_identities():
 
 # === Fresnel === #
 
+
 def test_fresnel_matches_derive_fresnel(rng):
     d = derived(reflectance.derive_fresnel)
     S = symbols()
@@ -341,8 +359,9 @@ def test_fresnel_matches_derive_fresnel(rng):
     np.testing.assert_allclose(got_s[real], schlick_expr(cos, n1, n2)[real], rtol=1e-10)
     np.testing.assert_array_equal(got_s[~real], 1.0)
     # Vectorised calls give the same as one at a time.
-    np.testing.assert_allclose(fresnel(cos_i[:50], 1.2, 1.7),
-                               [fresnel(c, 1.2, 1.7) for c in cos_i[:50]], rtol=1e-14)
+    np.testing.assert_allclose(
+        fresnel(cos_i[:50], 1.2, 1.7), [fresnel(c, 1.2, 1.7) for c in cos_i[:50]], rtol=1e-14
+    )
 
 
 def test_fresnel_matches_angle_form(rng):
@@ -390,9 +409,15 @@ def test_schlick_error_is_measured_against_fresnel():
 
 # === Every identity a derivation returns is zero === #
 
-DERIVATIONS = [plane.derive_t, sphere.derive_quadratic, triangle.derive_cramer,
-               triangle.derive_watertight, reflection.derive_reflection,
-               refraction.derive_snell, reflectance.derive_fresnel]
+DERIVATIONS = [
+    plane.derive_t,
+    sphere.derive_quadratic,
+    triangle.derive_cramer,
+    triangle.derive_watertight,
+    reflection.derive_reflection,
+    refraction.derive_snell,
+    reflectance.derive_fresnel,
+]
 
 
 def _zeros(value):
@@ -430,20 +455,82 @@ def test_every_step_has_a_sentence_and_stable_text(derive):
 # The steps each derivation promises the notebooks, by name.
 STEP_NAMES = {
     plane.derive_t: ["equation", "t", "difference", "textbook", "check_difference", "t_origin"],
-    sphere.derive_quadratic: ["f", "equation", "a", "b", "c0", "check_expansion", "disc",
-                              "roots", "q", "stable_roots", "check_vieta", "m", "l",
-                              "disc_robust", "check_discriminant", "h", "check_near_root",
-                              "offset", "check_offset"],
-    triangle.derive_cramer: ["s", "system", "matrix", "det", "check_det", "solution", "pvec",
-                             "qvec", "det_mt", "mt", "check"],
-    reflection.derive_reflection: ["v_par", "v_perp", "check_split", "v1", "formula",
-                                   "check_formula", "check_unit", "check_flip"],
-    refraction.derive_snell: ["cos_i", "v_t", "check_tangent", "check_sin2", "u", "v0_plane",
-                              "law", "sin_t", "cos_t", "v1_plane", "check_recombine", "v1",
-                              "check_snell", "check_unit", "check_coplanar", "tir",
-                              "critical", "check_angles"],
-    reflectance.derive_fresnel: ["cos_t", "r_s", "r_p", "R_s", "R_p", "R", "R0", "check_R0",
-                                 "schlick", "check_schlick_ends"],
+    sphere.derive_quadratic: [
+        "f",
+        "equation",
+        "a",
+        "b",
+        "c0",
+        "check_expansion",
+        "disc",
+        "roots",
+        "q",
+        "stable_roots",
+        "check_vieta",
+        "m",
+        "l",
+        "disc_robust",
+        "check_discriminant",
+        "h",
+        "check_near_root",
+        "offset",
+        "check_offset",
+    ],
+    triangle.derive_cramer: [
+        "s",
+        "system",
+        "matrix",
+        "det",
+        "check_det",
+        "solution",
+        "pvec",
+        "qvec",
+        "det_mt",
+        "mt",
+        "check",
+    ],
+    reflection.derive_reflection: [
+        "v_par",
+        "v_perp",
+        "check_split",
+        "v1",
+        "formula",
+        "check_formula",
+        "check_unit",
+        "check_flip",
+    ],
+    refraction.derive_snell: [
+        "cos_i",
+        "v_t",
+        "check_tangent",
+        "check_sin2",
+        "u",
+        "v0_plane",
+        "law",
+        "sin_t",
+        "cos_t",
+        "v1_plane",
+        "check_recombine",
+        "v1",
+        "check_snell",
+        "check_unit",
+        "check_coplanar",
+        "tir",
+        "critical",
+        "check_angles",
+    ],
+    reflectance.derive_fresnel: [
+        "cos_t",
+        "r_s",
+        "r_p",
+        "R_s",
+        "R_p",
+        "R",
+        "R0",
+        "check_R0",
+        "schlick",
+        "check_schlick_ends",
+    ],
 }
 
 
@@ -464,6 +551,7 @@ def test_symbols_are_the_numpy_names_and_built_once():
 
 # === Each step against independent values: closed forms, numbers, Snell's law === #
 
+
 def _lam(d, name, args):
     return sp.lambdify(args, d[name], "numpy")
 
@@ -483,8 +571,9 @@ def test_sphere_steps_at_random_numbers(rng):
     np.testing.assert_allclose(_lam(d, "disc", args)(*x), b * b - 4 * a * c0, rtol=1e-10)
     # The robust discriminant through the distance of the centre from the line.
     dist2 = np.sum(np.cross(f, v0) ** 2, 1) / a
-    np.testing.assert_allclose(_lam(d, "disc_robust", args)(*x), 4 * a * (r * r - dist2),
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        _lam(d, "disc_robust", args)(*x), 4 * a * (r * r - dist2), rtol=1e-9, atol=1e-9
+    )
     # A worked example: from (0, 0, -5) along z to the unit sphere, t = 4 and 6.
     ex = dict(zip(args, [0, 0, -5, 0, 0, 1, 0, 0, 0, 1]))
     assert [d["roots"][k].subs(ex) for k in (0, 1)] == [4, 6]
@@ -513,8 +602,7 @@ def test_snell_vector_obeys_snells_law(rng):
     assert np.all(np.sum(got * n, 1) < 0)  # through the surface, not back
     # The published example: sin_i = 0.6 into glass 1.5 gives (0.4, -0.9165, 0).
     ex = dict(zip(_flat(S.v0, S.n) + [S.eta], [0.6, -0.8, 0, 0, 1, 0, 1 / 1.5]))
-    np.testing.assert_allclose([float(x) for x in d["v1"].subs(ex)], [0.4, -0.916515, 0],
-                               atol=1e-6)
+    np.testing.assert_allclose([float(x) for x in d["v1"].subs(ex)], [0.4, -0.916515, 0], atol=1e-6)
 
 
 def test_fresnel_published_numbers():
@@ -534,7 +622,8 @@ def test_plane_and_triangle_steps_at_numbers():
     ex = dict(zip(_flat(S.p0, S.v0, S.n, S.a), [0, 0, 2, 1, 0, -1, 0, 0, 1, 0, 0, 0]))
     assert d["t"].subs(ex) == 2 and d["textbook"].subs(ex) == 2  # p1 = (2, 0, 0)
     c = derived(triangle.derive_cramer)
-    ex = dict(zip(_flat(S.p0, S.v0, S.q1, S.q2, S.q3),
-                  [0.2, 0.3, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, 0, 1, 0]))
+    ex = dict(
+        zip(_flat(S.p0, S.v0, S.q1, S.q2, S.q3), [0.2, 0.3, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, 0, 1, 0])
+    )
     np.testing.assert_allclose([float(x.subs(ex)) for x in c["solution"]], [1, 0.2, 0.3])
     np.testing.assert_allclose([float(x.subs(ex)) for x in c["mt"]], [1, 0.2, 0.3])

@@ -31,6 +31,7 @@ PUBLISHED_DIRECTIONS = [fmt(v) for v in exercises.PUBLISHED_DIRECTIONS]
 
 # === An exact tracer for mirror triangles, in sympy Rationals === #
 
+
 def _q(x):
     """An exact rational: floats are converted digit for digit, not rounded."""
     return sp.Rational(x) if not isinstance(x, float) else sp.Rational(*x.as_integer_ratio())
@@ -73,16 +74,17 @@ def exact_trace(triangles, p0, v0, max_bounces=100):
 def as_floats(events):
     """Exact events as float arrays: points, and directions scaled to unit length."""
     points = np.array([[float(x) for x in p] for _, p, _, _ in events])
-    dirs = np.array([[float(sp.N(x / sp.sqrt(v.dot(v)), 30)) for x in v]
-                     for _, _, v, _ in events])
+    dirs = np.array([[float(sp.N(x / sp.sqrt(v.dot(v)), 30)) for x in v] for _, _, v, _ in events])
     return points, dirs
 
 
 def rounded(vec, digits=4):
     """An exact vector to `digits` decimals, in the sheet's format."""
+
     def one(x):
         s = f"{float(sp.N(x, 30)):.{digits}f}"
         return s.lstrip("-") if float(s) == 0 else s
+
     return "(" + ", ".join(one(x) for x in vec) + ")"
 
 
@@ -96,6 +98,7 @@ def exercise4_scene(**kw):
 
 
 # === The exact solution is the published one === #
+
 
 def test_exact_solution_is_the_published_table(exact):
     assert [k for k, *_ in exact] == [0, 1, 0, 1]
@@ -115,6 +118,7 @@ def test_exact_points_are_rational_and_on_their_triangles(exact):
 
 
 # === The library agrees with it to 1e-12 === #
+
 
 @pytest.mark.parametrize("method", ["watertight", "moller-trumbore", "solve"])
 @pytest.mark.parametrize("spawn", ["exclude", "offset", "t_min"])
@@ -151,11 +155,16 @@ def test_trace_many_matches_exact_solution(exact):
 
 # === Other numbers: exercise 4 moved, turned and scaled, and perturbed === #
 
+
 def _rotation():
     """A rational rotation by the Cayley transform (I - A)^-1 (I + A), A skew."""
-    a = sp.Matrix([[0, -sp.Rational(1, 3), sp.Rational(1, 2)],
-                   [sp.Rational(1, 3), 0, -sp.Rational(1, 5)],
-                   [-sp.Rational(1, 2), sp.Rational(1, 5), 0]])
+    a = sp.Matrix(
+        [
+            [0, -sp.Rational(1, 3), sp.Rational(1, 2)],
+            [sp.Rational(1, 3), 0, -sp.Rational(1, 5)],
+            [-sp.Rational(1, 2), sp.Rational(1, 5), 0],
+        ]
+    )
     r = (sp.eye(3) - a).inv() * (sp.eye(3) + a)
     assert r.T * r == sp.eye(3) and r.det() == 1
     return r
@@ -173,11 +182,14 @@ def _transformed(scale, shift):
     return tris, move(P0), v0
 
 
-@pytest.mark.parametrize("scale, shift", [
-    (sp.Rational(7, 3), (1000, -250.5, 37)),
-    (sp.Rational(1, 40), (-3.25, 0.125, 9)),
-    (sp.Rational(900), (2e6, 1e6, -5e5)),
-])
+@pytest.mark.parametrize(
+    "scale, shift",
+    [
+        (sp.Rational(7, 3), (1000, -250.5, 37)),
+        (sp.Rational(1, 40), (-3.25, 0.125, 9)),
+        (sp.Rational(900), (2e6, 1e6, -5e5)),
+    ],
+)
 def test_moved_exercise4_matches_exact_solution(scale, shift):
     tris, p0, v0 = _transformed(scale, shift)
     # The exact solution of the float scene (floats taken as exact rationals).
@@ -192,16 +204,20 @@ def test_moved_exercise4_matches_exact_solution(scale, shift):
     np.testing.assert_allclose(path.directions, dirs, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("seed, size", [(0, 1 / 16), (1, 1 / 16), (2, 1 / 16), (3, 1 / 16),
-                                        (0, 1 / 4), (1, 1 / 4), (4, 1 / 4)])
+@pytest.mark.parametrize(
+    "seed, size",
+    [(0, 1 / 16), (1, 1 / 16), (2, 1 / 16), (3, 1 / 16), (0, 1 / 4), (1, 1 / 4), (4, 1 / 4)],
+)
 def test_perturbed_exercise4_matches_exact_solution(seed, size):
     # Vertices and ray moved by up to `size` in multiples of 1/128 (exact in
     # binary); the larger moves change the number of bounces.
     rng = np.random.default_rng(seed)
     k = int(size * 128)
     jitter = rng.integers(-k, k + 1, size=(7, 3)) / 128
-    tris = [tuple((np.array(q) + jitter[3 * i + j]).tolist() for j, q in enumerate(tri))
-            for i, tri in enumerate(TRIANGLES)]
+    tris = [
+        tuple((np.array(q) + jitter[3 * i + j]).tolist() for j, q in enumerate(tri))
+        for i, tri in enumerate(TRIANGLES)
+    ]
     p0 = (np.array(P0) + jitter[6]).tolist()
     exact = exact_trace(tris, p0, V0)
     path = lesson.Scene([lesson.Triangle(*t) for t in tris]).trace(p0, V0)
@@ -217,9 +233,15 @@ def test_perturbed_exercise4_matches_exact_solution(seed, size):
 
 # === The command line === #
 
+
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "lesson", "trace", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lesson", "trace", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_cli_prints_published_table():
@@ -253,8 +275,10 @@ def test_cli_json_matches_exact_solution(exact):
 
 def test_cli_json_of_another_scene_matches_exact_solution(tmp_path):
     tris, p0, v0 = _transformed(sp.Rational(5, 2), (-40, 12.5, 3))
-    scene = {"objects": [{"type": "triangle", "q1": t[0], "q2": t[1], "q3": t[2]} for t in tris],
-             "ray": {"p0": p0, "v0": v0}}
+    scene = {
+        "objects": [{"type": "triangle", "q1": t[0], "q2": t[1], "q3": t[2]} for t in tris],
+        "ray": {"p0": p0, "v0": v0},
+    }
     (tmp_path / "moved.json").write_text(json.dumps(scene))
     out = _cli(str(tmp_path / "moved.json"), "--json")
     assert out.returncode == 0, out.stderr
@@ -270,6 +294,7 @@ def test_cli_json_of_another_scene_matches_exact_solution(tmp_path):
 
 def test_the_shipped_scene_file_is_the_exercise():
     data = json.loads((ROOT / "lesson" / "examples" / "exercise4.json").read_text())
-    assert [tuple(tuple(o[q]) for q in ("q1", "q2", "q3")) for o in data["objects"]] == \
-        list(TRIANGLES)
+    assert [tuple(tuple(o[q]) for q in ("q1", "q2", "q3")) for o in data["objects"]] == list(
+        TRIANGLES
+    )
     assert (tuple(data["ray"]["p0"]), tuple(data["ray"]["v0"])) == (P0, V0)

@@ -15,12 +15,14 @@ import pytest
 import lesson
 from lesson import _validate, sphere, triangle
 from lesson.numerics import reference
-from lesson.tracer import exercises
 from lesson.plane import plane_t
+from lesson.tracer import exercises
 
 # 2**k spans 1e-298 ... 1e298 in float64, 1e-36 ... 1e36 in float32.
-SCALES = {np.float64: [-990, -800, -600, -333, -170, -1, 0, 1, 170, 333, 600, 800, 990],
-          np.float32: [-120, -80, -45, -1, 0, 1, 45, 80, 120]}
+SCALES = {
+    np.float64: [-990, -800, -600, -333, -170, -1, 0, 1, 170, 333, 600, 800, 990],
+    np.float32: [-120, -80, -45, -1, 0, 1, 45, 80, 120],
+}
 CASES = [(dt, k) for dt, ks in SCALES.items() for k in ks]
 IDS = [f"{dt.__name__}-2^{k}" for dt, k in CASES]
 ULPS = 4
@@ -43,6 +45,7 @@ def arr(x, dtype, k=0):
 
 
 # === Spheres === #
+
 
 def sphere_ray(dtype, k, offset=(0.0, 0.0)):
     """A sphere of radius 1.5 2**k about 2**k (0.25, -0.75, 1.125), a ray from 5 r away along z,
@@ -93,9 +96,16 @@ def test_sphere_from_inside_and_scene_scale(dtype, k):
     assert hit.normal @ v0 < 0  # the inner wall, facing the ray
 
 
-@pytest.mark.parametrize("dtype, k, gap", [(np.float64, 300, -900), (np.float64, -300, -600),
-                                           (np.float64, 0, -1000), (np.float32, 60, -140),
-                                           (np.float32, 0, -90)])
+@pytest.mark.parametrize(
+    "dtype, k, gap",
+    [
+        (np.float64, 300, -900),
+        (np.float64, -300, -600),
+        (np.float64, 0, -1000),
+        (np.float32, 60, -140),
+        (np.float32, 0, -90),
+    ],
+)
 def test_small_sphere_far_away_robust(dtype, k, gap):
     # r / distance ~ 2**gap: r^2 underflows next to |f|^2 even in the scaled frame.
     r = np.ldexp(dtype(1), k + gap)
@@ -113,8 +123,7 @@ def test_sphere_whose_offset_overflows():
     p0, center, r = np.array([1.5e308, 0, 0]), np.array([-1.5e308, 0, 0]), 1.4e308
     hit = lesson.intersect_sphere(p0, [-1, 0, 0], r, center)
     assert hit is not None
-    assert_close(hit.t, reference.sphere(p0, np.array([-1.0, 0, 0]), center, r)["t"],
-                 np.float64)
+    assert_close(hit.t, reference.sphere(p0, np.array([-1.0, 0, 0]), center, r)["t"], np.float64)
     np.testing.assert_array_equal(hit.normal, [1, 0, 0])
 
 
@@ -131,11 +140,19 @@ def test_unrepresentable_hits_raise_range_error():
         lesson.intersect_triangle([0, 0, 1e308], [0, 0, -1], *q)
     assert issubclass(_validate.RangeError, lesson.InputError)
     # The vectorised kernels report such a hit as t = +inf (documented).
-    t1, t2 = sphere.sphere_roots(np.array([0, 0, 1e308]), np.array([0, 0, -1.0]),
-                                 np.array([0, 0, -1e308]), 1.0)
+    t1, t2 = sphere.sphere_roots(
+        np.array([0, 0, 1e308]), np.array([0, 0, -1.0]), np.array([0, 0, -1e308]), 1.0
+    )
     assert t1 == np.inf and t2 == np.inf
-    assert plane_t(np.array([0, 0, 1e308]), np.array([0, 0, -1.0]), np.array([0, 0, -1e308]),
-                   np.array([0, 0, 1.0])) == np.inf
+    assert (
+        plane_t(
+            np.array([0, 0, 1e308]),
+            np.array([0, 0, -1.0]),
+            np.array([0, 0, -1e308]),
+            np.array([0, 0, 1.0]),
+        )
+        == np.inf
+    )
 
 
 # === Triangles === #
@@ -200,11 +217,15 @@ def test_collinear_points_still_refused(side):
 
 # === Planes and reflection === #
 
+
 @pytest.mark.parametrize("dtype, k", CASES, ids=IDS)
 @pytest.mark.parametrize("j", [-1000, -500, 0, 500, 1000])
 def test_plane_scales_exactly(dtype, k, j):
     j = int(np.clip(j, -140, 120)) if dtype == np.float32 else j
-    p0, v0 = arr([0.5, -2.0, 3.0], dtype), _validate.directions(np.array([0.25, 1, -2], dtype), "v0")
+    p0, v0 = (
+        arr([0.5, -2.0, 3.0], dtype),
+        _validate.directions(np.array([0.25, 1, -2], dtype), "v0"),
+    )
     n = arr([0.125, -0.5, 1.0], dtype)
     t0 = lesson.intersect_plane(p0, v0, n).t
     hit = lesson.intersect_plane(arr(p0, dtype, k), v0, arr(n, dtype, j))
@@ -235,8 +256,9 @@ def test_reflect_with_huge_and_tiny_normals(dtype, k):
 def test_reflect_and_refract_non_power_of_two_normals(scale):
     v, n = np.array([0.6, -0.8, 0]), np.array([0.0, 1.0, 0.0])
     np.testing.assert_allclose(lesson.reflect(v, n * scale), [0.6, 0.8, 0], atol=1e-15)
-    np.testing.assert_allclose(lesson.refract(v * scale, n * scale, 1, 1.5),
-                               lesson.refract(v, n, 1, 1.5), atol=1e-15)
+    np.testing.assert_allclose(
+        lesson.refract(v * scale, n * scale, 1, 1.5), lesson.refract(v, n, 1, 1.5), atol=1e-15
+    )
 
 
 def test_refract_index_ratio_beyond_range():
@@ -254,8 +276,9 @@ EX4, EX4_P0, EX4_V0 = exercises.TRIANGLES, exercises.P0, exercises.V0
 
 
 def ex4_scene(k, spawn="exclude"):
-    return lesson.Scene([lesson.Triangle(*(arr(q, np.float64, k) for q in t)) for t in EX4],
-                        spawn=spawn)
+    return lesson.Scene(
+        [lesson.Triangle(*(arr(q, np.float64, k) for q in t)) for t in EX4], spawn=spawn
+    )
 
 
 @pytest.mark.parametrize("dtype, k", SCENE_CASES, ids=SCENE_IDS)
@@ -282,9 +305,12 @@ def test_exercise4_scaled_by_a_power_of_two(dtype, k, spawn):
 @pytest.mark.parametrize("dtype, k", SCENE_CASES, ids=SCENE_IDS)
 def test_mirror_sphere_scene_scaled(dtype, k):
     def scene(k):
-        return lesson.Scene([lesson.Sphere(arr([0.25, -0.5, 0.125], np.float64, k),
-                                           np.ldexp(2.0, k)),
-                             lesson.Plane(arr([0, 0, -3], np.float64, k), [0, 0.25, 1])])
+        return lesson.Scene(
+            [
+                lesson.Sphere(arr([0.25, -0.5, 0.125], np.float64, k), np.ldexp(2.0, k)),
+                lesson.Plane(arr([0, 0, -3], np.float64, k), [0, 0.25, 1]),
+            ]
+        )
 
     p0, v0 = arr([0.5, 0.25, -0.5], dtype), np.asarray([0.3, -0.2, 0.9], dtype)
     base = scene(0).trace(p0, v0, max_bounces=20)

@@ -37,12 +37,18 @@ def test_browser_tests_skip_cleanly_without_chromium(tmp_path):
     shutil.copytree(BROWSER_TESTS, copy, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / "voila.json", tmp_path / "checkout")
     (tmp_path / "checkout" / "pytest.ini").write_text(
-        "[pytest]\nmarkers =\n    browser: the browser tests\n")
+        "[pytest]\nmarkers =\n    browser: the browser tests\n"
+    )
     env = dict(os.environ, PATH=path_without("chromium", tmp_path))
     assert shutil.which("chromium", path=env["PATH"]) is None
-    proc = subprocess.run([sys.executable, "-m", "pytest", str(copy), "-q", "-p", "no:cacheprovider"],
-                          cwd=tmp_path / "checkout", env=env, capture_output=True, text=True,
-                          timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", str(copy), "-q", "-p", "no:cacheprovider"],
+        cwd=tmp_path / "checkout",
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert "Traceback" not in out, out

@@ -16,10 +16,13 @@ HEAVY = ("sympy", "matplotlib", "ipywidgets", "mpmath")
 
 def loaded_after(code):
     """The top-level module names in sys.modules after running `code` in a new Python."""
-    script = (code + "\nimport json, sys\n"
-              "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=120)
+    script = (
+        code + "\nimport json, sys\n"
+        "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     return set(json.loads(out.stdout.splitlines()[-1]))
 
@@ -41,7 +44,8 @@ def test_using_the_runtime_api_stays_light():
         "s.trace((0.2, 0, -3), (0, 0.1, 1)); s.trace_many([(0.2, 0, -3)] * 4, (0, 0.1, 1))\n"
         "lesson.fresnel(0.5, 1, 1.5); lesson.schlick(0.5, 1, 1.5)\n"
         "lesson.refract((1, -1, 0), (0, 1, 0), 1, 1.5)\n"
-        "import lesson.tracer.scenefile, lesson.cli")
+        "import lesson.tracer.scenefile, lesson.cli"
+    )
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 
@@ -50,7 +54,8 @@ def test_the_trace_command_does_not_load_sympy_or_plotting():
         "import contextlib, io\n"
         "from lesson.cli import main\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
-        "    assert main(['trace', 'exercise4']) == 0")
+        "    assert main(['trace', 'exercise4']) == 0"
+    )
     assert not loaded & {"sympy", "matplotlib", "ipywidgets"}, sorted(loaded)
 
 

@@ -73,8 +73,7 @@ GRAPH = {module_name(p): imports(p) for p in sorted(PACKAGE.rglob("*.py"))}
 def test_imports_only_go_down(module):
     if module == "lesson":  # the package's front door re-exports the public API
         return
-    upward = sorted(m for m in GRAPH[module]
-                    if m in GRAPH and RANK[layer(m)] > RANK[layer(module)])
+    upward = sorted(m for m in GRAPH[module] if m in GRAPH and RANK[layer(m)] > RANK[layer(module)])
     assert not upward, f"{module} ({layer(module)}) imports the higher layer(s): {upward}"
 
 
@@ -88,7 +87,7 @@ def test_no_import_circle():
             if n == "lesson" or n not in GRAPH:
                 continue
             if state.get(n) == "open":
-                circles.append(" -> ".join(stack[stack.index(n):] + [n]))
+                circles.append(" -> ".join(stack[stack.index(n) :] + [n]))
             elif n not in state:
                 visit(n)
         stack.pop()

@@ -19,8 +19,13 @@ from lesson import sphere, triangle
 
 # Deterministic (derandomize) so that CI runs the same examples every time;
 # enough examples to cover the space, few enough for a fast suite.
-PROP = settings(max_examples=80, deadline=None, database=None, derandomize=True,
-                suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+PROP = settings(
+    max_examples=80,
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
 
 coord = st.floats(-100, 100, allow_nan=False, allow_infinity=False)
 vec = st.tuples(coord, coord, coord).map(np.array)
@@ -45,6 +50,7 @@ def assert_close(got, want, atol):
 
 
 # === Reflection === #
+
 
 @PROP
 @given(v=vec, n=nonzero)
@@ -86,6 +92,7 @@ def test_reflect_many_rows_as_one(v, n):
 
 
 # === Refraction === #
+
 
 def _facing(v, n):
     """Unit v and the unit normal turned to face it."""
@@ -148,6 +155,7 @@ def test_normal_incidence_goes_straight_through(n, n1, n2, scale):
 
 
 # === Hits lie on the surface; normals face the incoming ray === #
+
 
 def _check_hit(hit, p0, v0):
     vu = v0 / norm(v0)
@@ -314,8 +322,9 @@ def scenes(draw):
     if draw(st.booleans()):
         objects.append(lesson.Plane(draw(small_vec), draw(nonzero)))
     assume(objects)
-    rays = draw(st.lists(st.tuples(small_vec.map(lambda p: 2 * p), nonzero), min_size=1,
-                         max_size=6))
+    rays = draw(
+        st.lists(st.tuples(small_vec.map(lambda p: 2 * p), nonzero), min_size=1, max_size=6)
+    )
     return objects, np.array([p for p, _ in rays]), np.array([v for _, v in rays])
 
 
@@ -334,6 +343,5 @@ def test_trace_and_trace_many_agree(scene, spawn):
         assert paths.path(i).events == one.events
         assert np.all(np.isfinite(one.points)) and np.all(np.isfinite(one.directions))
         np.testing.assert_allclose(paths.points[i, :k], one.points, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(paths.directions[i, :k], one.directions, rtol=1e-9,
-                                   atol=1e-9)
+        np.testing.assert_allclose(paths.directions[i, :k], one.directions, rtol=1e-9, atol=1e-9)
         assert np.all(np.isnan(paths.points[i, k:])) and np.all(paths.hits[i, k:] == -1)

@@ -14,8 +14,12 @@ from lesson.numerics import catalogue, report
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    proc = subprocess.run([sys.executable, "-m", "lesson", "report", "--quick", "--out", str(out)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "lesson", "report", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     return out, proc
 
@@ -78,7 +82,9 @@ def test_conditioning_limit_of_a_tangent_ray_is_large():
 
 
 def test_import_lesson_loads_no_mpmath_sympy_or_matplotlib():
-    code = ("import sys, lesson, lesson.numerics.report, lesson.numerics.reference, lesson.numerics.catalogue; "
-            "print(sorted(m for m in ('mpmath', 'sympy', 'matplotlib') if m in sys.modules))")
+    code = (
+        "import sys, lesson, lesson.numerics.report, lesson.numerics.reference, lesson.numerics.catalogue; "
+        "print(sorted(m for m in ('mpmath', 'sympy', 'matplotlib') if m in sys.modules))"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.stdout.strip() == "[]", proc.stderr

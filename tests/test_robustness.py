@@ -9,10 +9,8 @@ demonstrated rather than hidden.
 import numpy as np
 import pytest
 
-from lesson import Plane, Scene, Sphere, Triangle
-
+from lesson import Plane, Scene, Sphere, Triangle, plane, refraction, sphere, triangle
 from lesson.numerics import catalogue, reference, report
-from lesson import plane, refraction, sphere, triangle
 from lesson.tracer.scene import SPAWN
 
 CASES = catalogue.all_cases()
@@ -27,14 +25,21 @@ def _eps(dtype):
 
 # The catalogue's stated answers, to the rounding of the inputs (float64).
 STATED = {
-    ("sphere", "far-small"): 1e8 - 0.8, ("sphere", "far-tiny"): 1e3 - 8e-7,
-    ("sphere", "huge-outside"): 1.25e-3, ("sphere", "tangent-hit"): 5 - np.sqrt(2 * 2.0**-40),
-    ("sphere", "short-v0"): 42000.0, ("sphere", "long-v0"): 4.2e-4,
+    ("sphere", "far-small"): 1e8 - 0.8,
+    ("sphere", "far-tiny"): 1e3 - 8e-7,
+    ("sphere", "huge-outside"): 1.25e-3,
+    ("sphere", "tangent-hit"): 5 - np.sqrt(2 * 2.0**-40),
+    ("sphere", "short-v0"): 42000.0,
+    ("sphere", "long-v0"): 4.2e-4,
     ("sphere", "translated-1e7"): 4.2,
-    ("triangle", "tiny"): 1.0, ("triangle", "sliver"): 1.0, ("triangle", "near-parallel"): 1.5,
-    ("triangle", "scaled-2^-30"): 2.0**-30 * 32 / 65, ("triangle", "long-v0"): 1e-4,
+    ("triangle", "tiny"): 1.0,
+    ("triangle", "sliver"): 1.0,
+    ("triangle", "near-parallel"): 1.5,
+    ("triangle", "scaled-2^-30"): 2.0**-30 * 32 / 65,
+    ("triangle", "long-v0"): 1e-4,
     ("triangle", "translated-1e7"): 32 / 65,
-    ("plane", "far-plane-eye-near"): 1.25e-3, ("plane", "grazing-plane"): 1e12,
+    ("plane", "far-plane-eye-near"): 1.25e-3,
+    ("plane", "grazing-plane"): 1e12,
     ("plane", "translated-1e7"): 2.0,
 }
 
@@ -89,8 +94,9 @@ def test_textbook_sphere_error_grows_with_distance(distance, textbook_at_least):
     # discriminant loses ~ distance^2 * eps of its ~1 value.
     rng = np.random.default_rng(1)
     n = 200
-    p0 = np.column_stack([0.6 + 0.1 * rng.uniform(-1, 1, n), 0.1 * rng.uniform(-1, 1, n),
-                          np.zeros(n)])
+    p0 = np.column_stack(
+        [0.6 + 0.1 * rng.uniform(-1, 1, n), 0.1 * rng.uniform(-1, 1, n), np.zeros(n)]
+    )
     v0 = np.tile([0.0, 0.0, 1.0], (n, 1))
     center = np.array([0.0, 0.0, distance])
     worst = {}
@@ -98,10 +104,26 @@ def test_textbook_sphere_error_grows_with_distance(distance, textbook_at_least):
         t = sphere.first_root(*sphere.sphere_roots(p0, v0, center, 1.0, method))
         assert np.all(np.isfinite(t))
         # Distance of p0 + t v0 from the sphere, in exact arithmetic per ray.
-        errs = [abs(float(reference._mp().sqrt(sum(
-            (reference._mpf(reference.exact(p[k])) + reference._mpf(reference.exact(tt))
-             * reference._mpf(reference.exact(v[k])) - reference._mpf(reference.exact(center[k])))
-            ** 2 for k in range(3)))) - 1) for p, v, tt in zip(p0[:20], v0[:20], t[:20])]
+        errs = [
+            abs(
+                float(
+                    reference._mp().sqrt(
+                        sum(
+                            (
+                                reference._mpf(reference.exact(p[k]))
+                                + reference._mpf(reference.exact(tt))
+                                * reference._mpf(reference.exact(v[k]))
+                                - reference._mpf(reference.exact(center[k]))
+                            )
+                            ** 2
+                            for k in range(3)
+                        )
+                    )
+                )
+                - 1
+            )
+            for p, v, tt in zip(p0[:20], v0[:20], t[:20])
+        ]
         worst[method] = max(errs)
     assert worst["textbook"] > textbook_at_least
     # The robust t is within one rounding of t itself: ~ distance * eps.
@@ -124,6 +146,7 @@ def test_angle_route_gives_nan_at_normal_incidence():
 
 # === Seams: zero leaks === #
 
+
 @pytest.mark.parametrize("dtype", DTYPES, ids=lambda d: np.dtype(d).name)
 @pytest.mark.parametrize("seam", catalogue.SEAMS, ids=lambda s: s.name)
 def test_watertight_never_leaks(seam, dtype):
@@ -132,8 +155,9 @@ def test_watertight_never_leaks(seam, dtype):
 
 
 def test_moller_trumbore_and_solve_leak_at_shared_edges():
-    counts = {m: sum(report.leaks(s, m, 20_000)[0] for s in catalogue.SEAMS)
-              for m in triangle.METHODS}
+    counts = {
+        m: sum(report.leaks(s, m, 20_000)[0] for s in catalogue.SEAMS) for m in triangle.METHODS
+    }
     # Measured: about 4000-8000 of 100 000 rays for each (see the report).
     assert counts["moller-trumbore"] > 1000 and counts["solve"] > 1000
     assert counts["watertight"] == 0
@@ -145,8 +169,9 @@ def test_rebuilding_vertices_from_edges_leaks():
     q1, q2, q3 = seam.triangles[:, 0], seam.triangles[:, 1], seam.triangles[:, 2]
     # q1 + (q2 - q1) is not q2 in floating point, and rounds differently in
     # each triangle that shares the vertex.
-    rebuilt = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q1 + (q2 - q1),
-                                     q1 + (q3 - q1))[0]
+    rebuilt = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q1 + (q2 - q1), q1 + (q3 - q1))[
+        0
+    ]
     given = triangle.triangle_hits(p0[:, None], v0[:, None], q1, q2, q3)[0]
     assert np.sum(~np.isfinite(rebuilt).any(axis=1)) > 100
     assert np.all(np.isfinite(given).any(axis=1))
@@ -161,6 +186,7 @@ def test_scene_never_leaks_at_seams(seam):
 
 # === Scaling by powers of two is exact === #
 
+
 @pytest.mark.parametrize("k", [-40, -20, 20, 40])
 def test_power_of_two_scaling_is_exact(k):
     rng = np.random.default_rng(k + 100)
@@ -172,22 +198,27 @@ def test_power_of_two_scaling_is_exact(k):
     c, r = rng.uniform(-0.2, 0.2, 3), 1.3
     a, nrm = rng.uniform(-1, 1, 3), rng.normal(size=3)
     for scale in (1.0, s):
-        t = (sphere.first_root(*sphere.sphere_roots(scale * p0, v0, scale * c, scale * r)),
-             triangle.triangle_hits(scale * p0, v0, scale * q1, scale * q2, scale * q3)[0],
-             plane.plane_t(scale * p0, v0, scale * a, nrm))
+        t = (
+            sphere.first_root(*sphere.sphere_roots(scale * p0, v0, scale * c, scale * r)),
+            triangle.triangle_hits(scale * p0, v0, scale * q1, scale * q2, scale * q3)[0],
+            plane.plane_t(scale * p0, v0, scale * a, nrm),
+        )
         if scale == 1.0:
             base = t
             assert all(np.isfinite(x).sum() > 50 for x in t)
     for got, want in zip(t, base):
         np.testing.assert_array_equal(got, s * want)
     # Moeller-Trumbore's absolute epsilon breaks the scaling of small scenes.
-    mt = [triangle.triangle_hits(x * p0, v0, x * q1, x * q2, x * q3,
-                                 "moller-trumbore")[0] for x in (1.0, s)]
+    mt = [
+        triangle.triangle_hits(x * p0, v0, x * q1, x * q2, x * q3, "moller-trumbore")[0]
+        for x in (1.0, s)
+    ]
     if k < 0:
         assert np.isfinite(mt[0]).sum() > 0 and np.isfinite(mt[1]).sum() == 0
 
 
 # === Refraction: never NaN, the right decision, unit output === #
+
 
 @pytest.mark.parametrize("dtype", DTYPES, ids=lambda d: np.dtype(d).name)
 def test_refraction_sweep_near_the_critical_angle(dtype):
@@ -197,8 +228,9 @@ def test_refraction_sweep_near_the_critical_angle(dtype):
     crit = mpmath.asin(mpmath.mpf(1) / mpmath.mpf(1.5))
     rot = catalogue._rotation(9)
     deltas = [s * d for d in (1e-3, 1e-6, 1e-9, 1e-12) for s in (-1, 1)]
-    angles = [crit + d for d in deltas] + [mpmath.mpf(x) for x in (0, 1e-12, 0.3, 1.0,
-                                                                   np.pi / 2 - 1e-9)]
+    angles = [crit + d for d in deltas] + [
+        mpmath.mpf(x) for x in (0, 1e-12, 0.3, 1.0, np.pi / 2 - 1e-9)
+    ]
     v0 = np.array([rot @ [float(mpmath.sin(a)), -float(mpmath.cos(a)), 0.0] for a in angles])
     n = rot @ [0.0, 1.0, 0.0]
     for scale_v, scale_n in ((1.0, 1.0), (1e-4, 1e4), (1e4, 1e-4)):
@@ -284,6 +316,7 @@ def test_float32_cannot_hold_exercise4_at_1e7():
 
 # === float32 end to end === #
 
+
 def test_float32_in_float32_out():
     f = np.float32
     p0, v0 = np.array([0.1, 0.2, -5.0], f), np.array([0.0, 0.1, 1.0], f)
@@ -300,16 +333,24 @@ def test_float32_in_float32_out():
     for m in refraction.METHODS:
         v1, _ = refraction.snell(np.array([0.6, -0.8, 0], f), np.array([0, 1, 0], f), 1 / 1.5, m)
         assert v1.dtype == f
-    scene = Scene([Sphere([0, 0, 0], 1, glass=1.5), Sphere([3, 0, 0], 1),
-                   Triangle([-2, -2, 3], [2, -2, 3], [0, 2, 3]), Plane([0, 0, -3], [0, 0, 1])])
+    scene = Scene(
+        [
+            Sphere([0, 0, 0], 1, glass=1.5),
+            Sphere([3, 0, 0], 1),
+            Triangle([-2, -2, 3], [2, -2, 3], [0, 2, 3]),
+            Plane([0, 0, -3], [0, 0, 1]),
+        ]
+    )
     for spawn in SPAWN:
         paths = Scene(scene.objects, spawn=spawn).trace_many(
-            np.array([[-3, 0.3, 0.1], [1.5, 0.5, 0]], f), np.array([[1, 0, 0.1], [1, 0, 0]], f))
+            np.array([[-3, 0.3, 0.1], [1.5, 0.5, 0]], f), np.array([[1, 0, 0.1], [1, 0, 0]], f)
+        )
         assert paths.points.dtype == paths.directions.dtype == f
         assert paths.count.min() >= 1
 
 
 # === The sympy identities behind the robust forms === #
+
 
 def test_robust_forms_equal_the_textbook_ones_in_exact_arithmetic():
     import sympy as sp
@@ -328,12 +369,19 @@ def test_reference_tracer_reproduces_exercise4():
     tris = [Triangle((1, 0, 0), (5, 2, 3), (3, 5, 3)), Triangle((2, 1, 0), (7, 1, 2), (5, 5, 3))]
     points, directions, hits = reference.trace(tris, [1.0, 0.0, -2.0], [1.0, 1.0, 5.0], 10)
     assert hits == [0, 1, 0, 1]
-    np.testing.assert_array_equal(np.round([[float(x) for x in p] for p in points], 4),
-                                  [(1.4923, 0.4923, 0.4615), (2.5123, 1.2545, 0.3194),
-                                   (3.1136, 1.4635, 1.7377), (4.9030, 2.4066, 1.7942)])
+    np.testing.assert_array_equal(
+        np.round([[float(x) for x in p] for p in points], 4),
+        [
+            (1.4923, 0.4923, 0.4615),
+            (2.5123, 1.2545, 0.3194),
+            (3.1136, 1.4635, 1.7377),
+            (4.9030, 2.4066, 1.7942),
+        ],
+    )
 
 
 # === The "offset" spawn: an error bound, as in pbrt-v4 === #
+
 
 def _far_eye_hits(dtype, dist, n=5000, seed=0):
     rng = np.random.default_rng(seed)

@@ -36,11 +36,15 @@ def assert_finite(*arrays):
 
 # === Glass: refraction on entry and exit === #
 
-@pytest.mark.parametrize("center, r, glass, p0, v0", [
-    ((0.0, 0.0, 0.0), 1.0, 1.5, (0.3, -0.2, -5.0), (0.0, 0.0, 1.0)),
-    ((2.0, -1.0, 4.0), 2.5, 1.33, (-6.0, 0.5, 1.0), (1.0, 0.1, 0.4)),
-    ((-3.0, 3.0, 0.0), 0.5, 2.4, (-3.4, 2.9, 7.0), (0.02, 0.01, -1.0)),
-])
+
+@pytest.mark.parametrize(
+    "center, r, glass, p0, v0",
+    [
+        ((0.0, 0.0, 0.0), 1.0, 1.5, (0.3, -0.2, -5.0), (0.0, 0.0, 1.0)),
+        ((2.0, -1.0, 4.0), 2.5, 1.33, (-6.0, 0.5, 1.0), (1.0, 0.1, 0.4)),
+        ((-3.0, 3.0, 0.0), 0.5, 2.4, (-3.4, 2.9, 7.0), (0.02, 0.01, -1.0)),
+    ],
+)
 def test_glass_sphere_refracts_on_entry_and_exit(center, r, glass, p0, v0):
     c = np.array(center)
     path = lesson.Scene([lesson.Sphere(center, r, glass=glass)]).trace(p0, v0)
@@ -118,8 +122,9 @@ def test_below_the_critical_angle_light_leaves(glass):
 
 def test_glass_and_mirror_together():
     # Light through a glass ball, off a mirror plane behind it, back through the ball.
-    scene = lesson.Scene([lesson.Sphere((0, 0, 0), 1, glass=1.5),
-                          lesson.Plane((0, 0, 3), (0, 0, -1))])
+    scene = lesson.Scene(
+        [lesson.Sphere((0, 0, 0), 1, glass=1.5), lesson.Plane((0, 0, 3), (0, 0, -1))]
+    )
     path = scene.trace((0.2, 0.1, -4), (0, 0, 1), max_bounces=20)
     assert path.events[:3] == ("refract", "refract", "reflect")
     assert path.hits.tolist()[:3] == [0, 0, 1]
@@ -130,8 +135,12 @@ def test_glass_and_mirror_together():
 
 # === trace_many: shapes, padding, count === #
 
-MIXED = [lesson.Sphere((0, 0, 0), 1), lesson.Sphere((3, 0.5, 0), 1.2, glass=1.5),
-         lesson.Triangle((-2, -2, 4), (4, -2, 4), (-2, 4, 4)), lesson.Plane((0, 0, -3), (0, 0.2, 1))]
+MIXED = [
+    lesson.Sphere((0, 0, 0), 1),
+    lesson.Sphere((3, 0.5, 0), 1.2, glass=1.5),
+    lesson.Triangle((-2, -2, 4), (4, -2, 4), (-2, 4, 4)),
+    lesson.Plane((0, 0, -3), (0, 0.2, 1)),
+]
 
 
 def test_trace_many_shapes_padding_and_count():
@@ -181,6 +190,7 @@ def test_max_bounces_is_respected():
 
 # === A plain reference tracer, one object at a time === #
 
+
 def reference_trace(objects, p0, v0, max_bounces):
     """Mirror scenes only: nearest `.intersect` over all objects, skipping the one
     just left (flat, or a sphere left outwards); a sphere left inwards is met
@@ -229,8 +239,9 @@ def test_trace_agrees_with_reference_tracer_in_mixed_mirror_scenes():
 
 def test_ray_leaving_a_sphere_can_hit_a_triangle_next():
     # The object just left must not hide the next one of another kind.
-    scene = lesson.Scene([lesson.Sphere((0, 0, 0), 1),
-                          lesson.Triangle((-1, -1, 3), (2, -1, 3), (-1, 2, 3))])
+    scene = lesson.Scene(
+        [lesson.Sphere((0, 0, 0), 1), lesson.Triangle((-1, -1, 3), (2, -1, 3), (-1, 2, 3))]
+    )
     path = scene.trace((0.1, 0, 2), (0, 0, -1), max_bounces=5)
     assert path.hits.tolist()[:2] == [0, 1]
     assert path.points[1][2] == pytest.approx(3, abs=1e-12)
@@ -238,14 +249,19 @@ def test_ray_leaving_a_sphere_can_hit_a_triangle_next():
 
 # === What a scene does not need is never run === #
 
+
 def _module_functions(module):
-    return [name for name, f in inspect.getmembers(module, inspect.isfunction)
-            if f.__module__ == module.__name__]
+    return [
+        name
+        for name, f in inspect.getmembers(module, inspect.isfunction)
+        if f.__module__ == module.__name__
+    ]
 
 
 def _forbid(monkeypatch, module):
     def boom(*args, **kwargs):
         raise AssertionError(f"{module.__name__} was called")
+
     for name in _module_functions(module):
         monkeypatch.setattr(module, name, boom)
 
@@ -257,9 +273,13 @@ def _run_both(scene, p0, v0):
 
 def test_scene_without_spheres_never_runs_sphere_code(monkeypatch):
     _forbid(monkeypatch, sphere)
-    scene = lesson.Scene([lesson.Triangle((1, 0, 0), (5, 2, 3), (3, 5, 3)),
-                          lesson.Triangle((2, 1, 0), (7, 1, 2), (5, 5, 3)),
-                          lesson.Plane((0, 0, 9), (0, 0, 1))])
+    scene = lesson.Scene(
+        [
+            lesson.Triangle((1, 0, 0), (5, 2, 3), (3, 5, 3)),
+            lesson.Triangle((2, 1, 0), (7, 1, 2), (5, 5, 3)),
+            lesson.Plane((0, 0, 9), (0, 0, 1)),
+        ]
+    )
     paths = _run_both(scene, (1, 0, -2), (1, 1, 5))
     assert paths.count[0] >= 4
 
@@ -267,17 +287,23 @@ def test_scene_without_spheres_never_runs_sphere_code(monkeypatch):
 def test_scene_with_a_sphere_runs_sphere_code(monkeypatch):
     # The control: the patch above would have been noticed.
     _forbid(monkeypatch, sphere)
-    scene = lesson.Scene([lesson.Triangle((1, 0, 0), (5, 2, 3), (3, 5, 3)),
-                          lesson.Sphere((0, 0, 9), 1)])
+    scene = lesson.Scene(
+        [lesson.Triangle((1, 0, 0), (5, 2, 3), (3, 5, 3)), lesson.Sphere((0, 0, 9), 1)]
+    )
     with pytest.raises(AssertionError, match="lesson.sphere"):
         _run_both(scene, (1, 0, -2), (1, 1, 5))
 
 
 def test_mirror_scene_never_runs_refraction(monkeypatch):
     _forbid(monkeypatch, refraction)
-    scene = lesson.Scene([lesson.Sphere((0, 0, 0), 1), lesson.Sphere((2.2, 0, 0), 1),
-                          lesson.Sphere((1.1, 1.9053, 0), 1),
-                          lesson.Triangle((-3, -3, -2), (5, -3, -2), (-3, 5, -2))])
+    scene = lesson.Scene(
+        [
+            lesson.Sphere((0, 0, 0), 1),
+            lesson.Sphere((2.2, 0, 0), 1),
+            lesson.Sphere((1.1, 1.9053, 0), 1),
+            lesson.Triangle((-3, -3, -2), (5, -3, -2), (-3, 5, -2)),
+        ]
+    )
     paths = _run_both(scene, (1.1, 0.635, 4.0), (-0.1148, -0.0268, -1))
     assert paths.count[0] >= 5
 
@@ -343,8 +369,14 @@ def test_corner_reflector_far_away(far, spawn):
     # Three mutually perpendicular mirrors send light straight back: v_out = -v_in.
     o = np.array([-far, 2 * far, far])
     x, y, z = np.eye(3) * 10
-    scene = lesson.Scene([lesson.Triangle(o, o + x, o + y), lesson.Triangle(o, o + y, o + z),
-                          lesson.Triangle(o, o + z, o + x)], spawn=spawn)
+    scene = lesson.Scene(
+        [
+            lesson.Triangle(o, o + x, o + y),
+            lesson.Triangle(o, o + y, o + z),
+            lesson.Triangle(o, o + z, o + x),
+        ],
+        spawn=spawn,
+    )
     v0 = unit((-0.5, -0.7, -0.9))
     path = scene.trace(o + (3.0, 2.0, 4.0) - 2 * v0, v0, max_bounces=10)
     assert len(path) == 3 and sorted(path.hits.tolist()) == [0, 1, 2]
@@ -393,13 +425,15 @@ def test_mirror_spheres_far_away(far, spawn):
     assert_finite(path.points)
     assert all(a != b for a, b in zip(path.hits[:-1], path.hits[1:]))
     tol = 200 * EPS * max(far, 1)
-    np.testing.assert_allclose(np.linalg.norm(path.points - centers[path.hits], axis=1), 1,
-                               rtol=0, atol=tol)
+    np.testing.assert_allclose(
+        np.linalg.norm(path.points - centers[path.hits], axis=1), 1, rtol=0, atol=tol
+    )
     segments = np.linalg.norm(np.diff(path.points, axis=0), axis=1)
     assert segments.min() > 0.1  # the spheres are 0.2 apart at the closest
 
 
 # === Exercise 6: the shipped scene === #
+
 
 def test_exercise6_reflects_off_each_sphere_several_times():
     scene, p0, v0, max_bounces = load_scene(files("lesson") / "examples" / "exercise6.json")
@@ -407,8 +441,9 @@ def test_exercise6_reflects_off_each_sphere_several_times():
     assert len(spheres) >= 2 and all(s.kind == "sphere" and s.glass is None for s in spheres)
     # Close together: each sphere is within one radius of another.
     for i, a in enumerate(spheres):
-        gaps = [np.linalg.norm(a.center - b.center) - a.r - b.r
-                for j, b in enumerate(spheres) if j != i]
+        gaps = [
+            np.linalg.norm(a.center - b.center) - a.r - b.r for j, b in enumerate(spheres) if j != i
+        ]
         assert 0 < min(gaps) < a.r
     path = scene.trace(p0, v0, max_bounces=max_bounces)
     counts = np.bincount(path.hits, minlength=len(spheres))

@@ -42,8 +42,11 @@ def close(a, b):
 
 # === Pure readouts at other values === #
 
-@pytest.mark.parametrize("p0_z, angle, tilt", [(1.0, 60.0, 10.0), (3.3, -20.0, 25.0),
-                                               (0.5, 0.0, -30.0), (2.5, 75.0, -10.0)])
+
+@pytest.mark.parametrize(
+    "p0_z, angle, tilt",
+    [(1.0, 60.0, 10.0), (3.3, -20.0, 25.0), (0.5, 0.0, -30.0), (2.5, 75.0, -10.0)],
+)
 def test_plane_readout_matches_the_closed_form(p0_z, angle, tilt):
     a, b = np.radians(angle), np.radians(tilt)
     # v0 . n = sin a sin b - cos a cos b = -cos(a + b); p0 . n = p0_z cos b.
@@ -144,8 +147,10 @@ def test_glass_readout_total_internal_reflection_in_a_bubble():
     assert close(r["v1"], np.array([1.0, 0, 0]) - 2 * p1[0] * p1)  # the mirror direction
 
 
-@pytest.mark.parametrize("v0_x, v0_y, max_bounces", [(-0.05, -0.13, 20), (-0.059, -0.1293, 30),
-                                                     (0.3, 0.3, 10), (-0.1148, -0.0268, 4)])
+@pytest.mark.parametrize(
+    "v0_x, v0_y, max_bounces",
+    [(-0.05, -0.13, 20), (-0.059, -0.1293, 30), (0.3, 0.3, 10), (-0.1148, -0.0268, 4)],
+)
 def test_spheres_readout_counts(v0_x, v0_y, max_bounces):
     scene, p0, _, _ = widgets.spheres_scene()
     path = scene.trace(p0, [v0_x, v0_y, -1], max_bounces=max_bounces)
@@ -168,6 +173,7 @@ def test_search_aim_finds_an_aim_that_hits_every_sphere_often():
 
 # === The documentation at the top of lesson/course/widgets.py matches the sliders === #
 
+
 def test_module_docstring_documents_every_slider():
     doc = widgets.__doc__
     for name, (specs, readout, _) in widgets.PANELS.items():
@@ -178,8 +184,11 @@ def test_module_docstring_documents_every_slider():
         assert f"readout: {readout.__name__}(" in section
         for kw, description, kind, default, lo, hi, step in specs:
             cls = "IntSlider" if kind == "int" else "FloatSlider"
-            line = re.search(rf'"{re.escape(description)}"\s+{cls}\s+default (\S+)\s+min (\S+)'
-                             rf'\s+max (\S+)\s+step (\S+)\s+-> {kw}\b', section)
+            line = re.search(
+                rf'"{re.escape(description)}"\s+{cls}\s+default (\S+)\s+min (\S+)'
+                rf"\s+max (\S+)\s+step (\S+)\s+-> {kw}\b",
+                section,
+            )
             assert line, (name, description)
             assert [float(x) for x in line.groups()] == [default, lo, hi, step]
 
@@ -212,14 +221,17 @@ def test_panel_structure():
     assert "t = 2.8284" in panel.readout.value
 
 
-@pytest.mark.parametrize("name, moves", [
-    ("plane", {"angle": 30.0, "tilt": -12.0}),
-    ("sphere", {"offset": -0.35, "p0_z": 0.4}),
-    ("triangle", {"p0_x": 4.2}),
-    ("triangles", {"bounce": 2}),
-    ("glass", {"index": 1.8, "impact": 0.95}),
-    ("spheres", {"v0_x": -0.05, "max_bounces": 12}),
-])
+@pytest.mark.parametrize(
+    "name, moves",
+    [
+        ("plane", {"angle": 30.0, "tilt": -12.0}),
+        ("sphere", {"offset": -0.35, "p0_z": 0.4}),
+        ("triangle", {"p0_x": 4.2}),
+        ("triangles", {"bounce": 2}),
+        ("glass", {"index": 1.8, "impact": 0.95}),
+        ("spheres", {"v0_x": -0.05, "max_bounces": 12}),
+    ],
+)
 def test_moving_a_slider_recomputes_readout_and_picture(name, moves):
     panel = getattr(widgets, f"{name}_panel")()
     drawn = []
@@ -262,17 +274,26 @@ def test_panel_in_a_kernel_draws_into_its_output_and_follows_the_slider():
     nbclient = pytest.importorskip("nbclient")
     from nbformat.v4 import new_code_cell, new_notebook
 
-    nb = new_notebook(cells=[
-        new_code_cell("%matplotlib inline\nfrom lesson.course import widgets\n"
-                      "panel = widgets.glass_panel()\npanel"),
-        new_code_cell("panel.set(index=1.8, impact=0.95)\n"
-                      "print(widgets.html_text(panel.readout.value))")])
+    nb = new_notebook(
+        cells=[
+            new_code_cell(
+                "%matplotlib inline\nfrom lesson.course import widgets\n"
+                "panel = widgets.glass_panel()\npanel"
+            ),
+            new_code_cell(
+                "panel.set(index=1.8, impact=0.95)\nprint(widgets.html_text(panel.readout.value))"
+            ),
+        ]
+    )
     nbclient.NotebookClient(nb, timeout=60, kernel_name="python3").execute()
     state = nb.metadata.widgets["application/vnd.jupyter.widget-state+json"]["state"]
     outputs = [m["state"]["outputs"] for m in state.values() if m["model_name"] == "OutputModel"]
     assert len(outputs) == 1 and any("image/png" in o.get("data", {}) for o in outputs[0])
-    readouts = [m["state"] for m in state.values() if m["model_name"] == "HTMLModel"
-                and "lesson-readout" in m["state"]["_dom_classes"]]
+    readouts = [
+        m["state"]
+        for m in state.values()
+        if m["model_name"] == "HTMLModel" and "lesson-readout" in m["state"]["_dom_classes"]
+    ]
     assert len(readouts) == 1
     expected = widgets.glass_readout(1.8, 0.95)
     assert widgets.html_text(readouts[0]["value"]) == expected

@@ -65,8 +65,14 @@ TIME_LIMIT = 5.0
 
 def run_cases(name, fn, cases, compare, show_expected=_show, time_limit=None):
     """`lesson.course.grading.run_cases`, the time limit `TIME_LIMIT` unless given (read at each call)."""
-    return _run_cases(name, fn, cases, compare, show_expected,
-                      time_limit=TIME_LIMIT if time_limit is None else time_limit)
+    return _run_cases(
+        name,
+        fn,
+        cases,
+        compare,
+        show_expected,
+        time_limit=TIME_LIMIT if time_limit is None else time_limit,
+    )
 
 
 # === Exercise 1: the plane, and the mirror === #
@@ -77,25 +83,72 @@ def plane_cases():
     from ..plane import intersect_plane
 
     raw = [
-        ("ordinary", (0, 0, 2), (1, 0, -1), (0, 0, 1),
-         "solve (p0 + t v0) . n = 0 for t, then p1 = p0 + t v0 and v1 = v0 - 2 (v0 . n) n.", False),
-        ("oblique plane", (1, 2, 3), (-1, -1, -2), (1, 1, 1),
-         "all three components matter: use dot products, not only the z coordinate.", False),
-        ("ray pointing away", (0, 0, 2), (1, 0, 1), (0, 0, 1),
-         "the ray is p0 + t v0 for t > 0 only: a negative t is behind the start, a miss.", False),
-        ("ray from the back side", (0, 0, -2), (1, 0, 1), (0, 0, 1),
-         "n may point away from the ray: the same formulas work, nothing to flip for v1.", False),
-        ("parallel ray", (0, 0, 1), (1, 0, 0), (0, 0, 1),
-         "v0 . n = 0: the ray never meets the plane. Test for it instead of dividing by 0.",
-         False),
-        ("parallel ray in the plane", (1, 0, 0), (0, 1, 0), (0, 0, 1),
-         "v0 . n = 0 and p0 . n = 0 gives 0 / 0: a ray lying in the plane has nothing to "
-         "reflect from, a miss.", True),
-        ("starting on the plane", (0, 0, 0), (1, 0, 1), (0, 0, 1),
-         "t = 0 is the start of the ray, not a hit: only t > 0 counts.", True),
-        ("small v0 . n (the footnote)", (0, 0, 1), (1, 0, -1e-4), (0, 0, 1),
-         "v0 . n is small but not zero: the ray does meet the plane, far away (t = 1 / 1e-4). "
-         "Only v0 . n = 0 exactly means parallel.", True),
+        (
+            "ordinary",
+            (0, 0, 2),
+            (1, 0, -1),
+            (0, 0, 1),
+            "solve (p0 + t v0) . n = 0 for t, then p1 = p0 + t v0 and v1 = v0 - 2 (v0 . n) n.",
+            False,
+        ),
+        (
+            "oblique plane",
+            (1, 2, 3),
+            (-1, -1, -2),
+            (1, 1, 1),
+            "all three components matter: use dot products, not only the z coordinate.",
+            False,
+        ),
+        (
+            "ray pointing away",
+            (0, 0, 2),
+            (1, 0, 1),
+            (0, 0, 1),
+            "the ray is p0 + t v0 for t > 0 only: a negative t is behind the start, a miss.",
+            False,
+        ),
+        (
+            "ray from the back side",
+            (0, 0, -2),
+            (1, 0, 1),
+            (0, 0, 1),
+            "n may point away from the ray: the same formulas work, nothing to flip for v1.",
+            False,
+        ),
+        (
+            "parallel ray",
+            (0, 0, 1),
+            (1, 0, 0),
+            (0, 0, 1),
+            "v0 . n = 0: the ray never meets the plane. Test for it instead of dividing by 0.",
+            False,
+        ),
+        (
+            "parallel ray in the plane",
+            (1, 0, 0),
+            (0, 1, 0),
+            (0, 0, 1),
+            "v0 . n = 0 and p0 . n = 0 gives 0 / 0: a ray lying in the plane has nothing to "
+            "reflect from, a miss.",
+            True,
+        ),
+        (
+            "starting on the plane",
+            (0, 0, 0),
+            (1, 0, 1),
+            (0, 0, 1),
+            "t = 0 is the start of the ray, not a hit: only t > 0 counts.",
+            True,
+        ),
+        (
+            "small v0 . n (the footnote)",
+            (0, 0, 1),
+            (1, 0, -1e-4),
+            (0, 0, 1),
+            "v0 . n is small but not zero: the ray does meet the plane, far away (t = 1 / 1e-4). "
+            "Only v0 . n = 0 exactly means parallel.",
+            True,
+        ),
     ]
     cases = []
     for label, p0, v0, n, hint, hard in raw:
@@ -110,24 +163,52 @@ def check_plane(hit_plane, *, time_limit=None):
     >>> check_plane(lambda p0, v0, n: None).status
     'not yet'
     """
-    return run_cases("hit_plane", hit_plane, plane_cases(), _compare_hit, _show_hit,
-                     time_limit=time_limit)
+    return run_cases(
+        "hit_plane", hit_plane, plane_cases(), _compare_hit, _show_hit, time_limit=time_limit
+    )
 
 
 def check_reflect(reflect_dir, *, time_limit=None):
     """Check `reflect_dir(v0, n)` -> v1, the mirror image of v0 in the plane with unit normal n."""
     from ..reflection import reflect
 
-    raw = [("ordinary", (1, 0, -1), (0, 0, 1), False,
-            "split v0 into (v0 . n) n along the normal and the rest; flip only the first."),
-           ("oblique mirror", (0.2, -0.5, 0.3), (1, 2, 2), False,
-            "use the whole dot product v0 . n, not one component."),
-           ("normal turned round", (1, 0, -1), (0, 0, -1), False,
-            "n appears twice in v0 - 2 (v0 . n) n: -n gives the same v1."),
-           ("straight on", (0, 0, -1), (0, 0, 1), False,
-            "a ray along the normal comes straight back: v1 = -v0."),
-           ("grazing", (1, 0, 0), (0, 0, 1), True,
-            "a ray along the mirror (v0 . n = 0) goes on unchanged: v1 = v0.")]
+    raw = [
+        (
+            "ordinary",
+            (1, 0, -1),
+            (0, 0, 1),
+            False,
+            "split v0 into (v0 . n) n along the normal and the rest; flip only the first.",
+        ),
+        (
+            "oblique mirror",
+            (0.2, -0.5, 0.3),
+            (1, 2, 2),
+            False,
+            "use the whole dot product v0 . n, not one component.",
+        ),
+        (
+            "normal turned round",
+            (1, 0, -1),
+            (0, 0, -1),
+            False,
+            "n appears twice in v0 - 2 (v0 . n) n: -n gives the same v1.",
+        ),
+        (
+            "straight on",
+            (0, 0, -1),
+            (0, 0, 1),
+            False,
+            "a ray along the normal comes straight back: v1 = -v0.",
+        ),
+        (
+            "grazing",
+            (1, 0, 0),
+            (0, 0, 1),
+            True,
+            "a ray along the mirror (v0 . n = 0) goes on unchanged: v1 = v0.",
+        ),
+    ]
     cases = []
     for label, v0, n, hard, hint in raw:
         args = {"v0": _unit(v0), "n": _unit(n)}
@@ -147,27 +228,81 @@ def sphere_cases():
     from ..sphere import intersect_sphere
 
     raw = [
-        ("ordinary", (0, 0, -5), (0, 0, 1), 1.0, False,
-         "a = v0 . v0, b = 2 v0 . p0, c = p0 . p0 - r^2; the first positive root is t."),
-        ("off centre", (0.5, 0, -3), (0, 0, 1), 1.0, False,
-         "the normal at p1 is p1 / |p1|; reflect v0 in it."),
-        ("another radius", (3, 4, 0), (-3, -4, 1), 2.0, False,
-         "c = p0 . p0 - r^2 uses the radius squared."),
-        ("miss", (2, 0, -3), (0, 0, 1), 1.0, False,
-         "b^2 - 4ac < 0 means no real root: the ray misses."),
-        ("sphere behind the ray", (0, 0, 5), (0, 0, 1), 1.0, False,
-         "both roots negative: the sphere is behind the start, a miss."),
-        ("starting inside", (0.5, 0, 0), (0, 0, 1), 1.0, True,
-         "t1 < 0 < t2: the ray starts inside and meets the wall at t2; the normal there "
-         "points inwards (it still reflects as a mirror)."),
-        ("starting at the centre", (0, 0, 0), (1, 0, 0), 2.0, True,
-         "from the centre every direction meets the wall at t = r and comes straight back."),
-        ("tangent", (1, 0, -3), (0, 0, 1), 1.0, True,
-         "a tangent ray grazes the sphere: None, or a hit at the touching point with v1 = v0."),
-        ("far, small sphere", (0.3, 0, -1e7), (0, 0, 1), 0.5, True,
-         "far away b^2 and 4ac are huge and nearly equal, so b^2 - 4ac loses its digits. "
-         "Compute it from the ray's closest approach to the centre instead: with unit v0, "
-         "(b^2 - 4ac) / 4 = r^2 - |p0 - (p0 . v0) v0|^2."),
+        (
+            "ordinary",
+            (0, 0, -5),
+            (0, 0, 1),
+            1.0,
+            False,
+            "a = v0 . v0, b = 2 v0 . p0, c = p0 . p0 - r^2; the first positive root is t.",
+        ),
+        (
+            "off centre",
+            (0.5, 0, -3),
+            (0, 0, 1),
+            1.0,
+            False,
+            "the normal at p1 is p1 / |p1|; reflect v0 in it.",
+        ),
+        (
+            "another radius",
+            (3, 4, 0),
+            (-3, -4, 1),
+            2.0,
+            False,
+            "c = p0 . p0 - r^2 uses the radius squared.",
+        ),
+        (
+            "miss",
+            (2, 0, -3),
+            (0, 0, 1),
+            1.0,
+            False,
+            "b^2 - 4ac < 0 means no real root: the ray misses.",
+        ),
+        (
+            "sphere behind the ray",
+            (0, 0, 5),
+            (0, 0, 1),
+            1.0,
+            False,
+            "both roots negative: the sphere is behind the start, a miss.",
+        ),
+        (
+            "starting inside",
+            (0.5, 0, 0),
+            (0, 0, 1),
+            1.0,
+            True,
+            "t1 < 0 < t2: the ray starts inside and meets the wall at t2; the normal there "
+            "points inwards (it still reflects as a mirror).",
+        ),
+        (
+            "starting at the centre",
+            (0, 0, 0),
+            (1, 0, 0),
+            2.0,
+            True,
+            "from the centre every direction meets the wall at t = r and comes straight back.",
+        ),
+        (
+            "tangent",
+            (1, 0, -3),
+            (0, 0, 1),
+            1.0,
+            True,
+            "a tangent ray grazes the sphere: None, or a hit at the touching point with v1 = v0.",
+        ),
+        (
+            "far, small sphere",
+            (0.3, 0, -1e7),
+            (0, 0, 1),
+            0.5,
+            True,
+            "far away b^2 and 4ac are huge and nearly equal, so b^2 - 4ac loses its digits. "
+            "Compute it from the ray's closest approach to the centre instead: with unit v0, "
+            "(b^2 - 4ac) / 4 = r^2 - |p0 - (p0 . v0) v0|^2.",
+        ),
     ]
     cases = []
     for label, p0, v0, r, hard, hint in raw:
@@ -192,8 +327,9 @@ def check_sphere(hit_sphere, *, time_limit=None):
     >>> print(check_sphere(lambda p0, v0, r: None).message.splitlines()[0])
     not yet: case 1 of 9 (ordinary)
     """
-    return run_cases("hit_sphere", hit_sphere, sphere_cases(), _compare_hit, _show_hit,
-                     time_limit=time_limit)
+    return run_cases(
+        "hit_sphere", hit_sphere, sphere_cases(), _compare_hit, _show_hit, time_limit=time_limit
+    )
 
 
 # === Exercise 3: the triangle === #
@@ -206,31 +342,83 @@ def triangle_cases():
     unit_tri = ((0, 0, 0), (1, 0, 0), (0, 1, 0))
     tiny = tuple(tuple(1e-4 * np.array(q)) for q in unit_tri)
     raw = [
-        ("ordinary", (0.2, 0.3, 1), (0, 0, -1), unit_tri, False,
-         "solve p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1) for t1, t2, t3."),
-        ("exercise 4's first triangle", exercises.P0, exercises.V0, exercises.TRIANGLE, False,
-         "the normal is (q2 - q1) x (q3 - q1), divided by its length."),
-        ("outside the triangle", (0.8, 0.8, 1), (0, 0, -1), unit_tri, False,
-         "the plane is hit, but t2 + t3 > 1: outside the triangle, a miss."),
-        ("triangle behind the ray", (0.2, 0.3, -1), (0, 0, -1), unit_tri, False,
-         "t1 must be > 0."),
-        ("from below", (0.2, 0.3, -1), (0, 0, 1), unit_tri, False,
-         "a triangle is hit from either side."),
-        ("on an edge", (0.5, 0.5, 1), (0, 0, -1), unit_tri, True,
-         "edges count: t2 >= 0, t3 >= 0 and t2 + t3 <= 1, with equality allowed."),
-        ("through a corner", (0, 0, 1), (0, 0, -1), unit_tri, True,
-         "corners count too: t2 = t3 = 0 is q1 itself."),
-        ("parallel, in the plane", (-1, 0.2, 0), (1, 0, 0), unit_tri, True,
-         "v0 lies in the triangle's plane: the 3 x 3 system is singular. That is a miss, "
-         "not an error."),
-        ("a tiny triangle", (2e-5, 3e-5, 1), (0, 0, -1), tiny, True,
-         "the determinant scales with the triangle's size squared: a fixed cut-off such as "
-         "|det| < 1e-6 throws small triangles away. Test det = 0, or scale the cut-off."),
+        (
+            "ordinary",
+            (0.2, 0.3, 1),
+            (0, 0, -1),
+            unit_tri,
+            False,
+            "solve p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1) for t1, t2, t3.",
+        ),
+        (
+            "exercise 4's first triangle",
+            exercises.P0,
+            exercises.V0,
+            exercises.TRIANGLE,
+            False,
+            "the normal is (q2 - q1) x (q3 - q1), divided by its length.",
+        ),
+        (
+            "outside the triangle",
+            (0.8, 0.8, 1),
+            (0, 0, -1),
+            unit_tri,
+            False,
+            "the plane is hit, but t2 + t3 > 1: outside the triangle, a miss.",
+        ),
+        ("triangle behind the ray", (0.2, 0.3, -1), (0, 0, -1), unit_tri, False, "t1 must be > 0."),
+        (
+            "from below",
+            (0.2, 0.3, -1),
+            (0, 0, 1),
+            unit_tri,
+            False,
+            "a triangle is hit from either side.",
+        ),
+        (
+            "on an edge",
+            (0.5, 0.5, 1),
+            (0, 0, -1),
+            unit_tri,
+            True,
+            "edges count: t2 >= 0, t3 >= 0 and t2 + t3 <= 1, with equality allowed.",
+        ),
+        (
+            "through a corner",
+            (0, 0, 1),
+            (0, 0, -1),
+            unit_tri,
+            True,
+            "corners count too: t2 = t3 = 0 is q1 itself.",
+        ),
+        (
+            "parallel, in the plane",
+            (-1, 0.2, 0),
+            (1, 0, 0),
+            unit_tri,
+            True,
+            "v0 lies in the triangle's plane: the 3 x 3 system is singular. That is a miss, "
+            "not an error.",
+        ),
+        (
+            "a tiny triangle",
+            (2e-5, 3e-5, 1),
+            (0, 0, -1),
+            tiny,
+            True,
+            "the determinant scales with the triangle's size squared: a fixed cut-off such as "
+            "|det| < 1e-6 throws small triangles away. Test det = 0, or scale the cut-off.",
+        ),
     ]
     cases = []
     for label, p0, v0, (q1, q2, q3), hard, hint in raw:
-        args = {"p0": np.array(p0, float), "v0": _unit(v0), "q1": np.array(q1, float),
-                "q2": np.array(q2, float), "q3": np.array(q3, float)}
+        args = {
+            "p0": np.array(p0, float),
+            "v0": _unit(v0),
+            "q1": np.array(q1, float),
+            "q2": np.array(q2, float),
+            "q3": np.array(q3, float),
+        }
         want = intersect_triangle(**args)
         atol = 1e-13 if label.startswith("a tiny") else 1e-9
         cases.append(Case(label, args, want, hint, hard, extra={"atol": atol}))
@@ -243,8 +431,14 @@ def check_triangle(hit_triangle, *, time_limit=None):
     >>> check_triangle(lambda p0, v0, q1, q2, q3: None).status
     'not yet'
     """
-    return run_cases("hit_triangle", hit_triangle, triangle_cases(), _compare_hit, _show_hit,
-                     time_limit=time_limit)
+    return run_cases(
+        "hit_triangle",
+        hit_triangle,
+        triangle_cases(),
+        _compare_hit,
+        _show_hit,
+        time_limit=time_limit,
+    )
 
 
 # === Exercise 4: bouncing between triangles === #
@@ -253,29 +447,65 @@ def check_triangle(hit_triangle, *, time_limit=None):
 def bounce_cases():
     """Scenes of mirror triangles, with the triangles hit in order (from 1), worked out by hand."""
     ex4, p0, v0 = exercises.TRIANGLES, exercises.P0, exercises.V0
-    floor_ceiling = [((-1, -1, 0), (20, -1, 0), (-1, 20, 0)),
-                     ((-1, -1, 1), (-1, 20, 1), (20, -1, 1))]
+    floor_ceiling = [
+        ((-1, -1, 0), (20, -1, 0), (-1, 20, 0)),
+        ((-1, -1, 1), (-1, 20, 1), (20, -1, 1)),
+    ]
     corner = [((0, 0, 0), (4, 0, 0), (0, 4, 0)), ((0, 0, 0), (0, 4, 0), (0, 0, 4))]
     raw = [
-        ("exercise 4", ex4, p0, v0, list(exercises.PUBLISHED_TRIANGLES), False, False,
-         "from each hit point, look for the nearest triangle ahead along the reflected "
-         "direction; stop when none is hit."),
+        (
+            "exercise 4",
+            ex4,
+            p0,
+            v0,
+            list(exercises.PUBLISHED_TRIANGLES),
+            False,
+            False,
+            "from each hit point, look for the nearest triangle ahead along the reflected "
+            "direction; stop when none is hit.",
+        ),
         # Hit k is at (x, y) = (0.6, 0.25) + (k - 1) (1, 0.3), inside while x + y <= 19: 14 hits.
-        ("two parallel mirrors", floor_ceiling, (0.1, 0.1, 0.5), (1, 0.3, -1), [1, 2] * 7,
-         False, True,
-         "between two mirrors the ray goes back and forth until it leaves past an edge."),
-        ("a ray that misses", ex4, p0, (-1, 0, 0), [], False, True,
-         "no triangle ahead: an empty list."),
+        (
+            "two parallel mirrors",
+            floor_ceiling,
+            (0.1, 0.1, 0.5),
+            (1, 0.3, -1),
+            [1, 2] * 7,
+            False,
+            True,
+            "between two mirrors the ray goes back and forth until it leaves past an edge.",
+        ),
+        (
+            "a ray that misses",
+            ex4,
+            p0,
+            (-1, 0, 0),
+            [],
+            False,
+            True,
+            "no triangle ahead: an empty list.",
+        ),
         # The wall x = 0 at (0, 0.8, 0.5), the floor at (1, 0.6, 0), then away from both.
-        ("a corner of two mirrors", corner, (1, 1, 1), (-1, -0.2, -0.5), [2, 1], True, True,
-         "after a bounce the hit point is rounded and may lie just behind the mirror: the "
-         "next search can find the same triangle again at t ~ 1e-16. A flat mirror cannot "
-         "be hit twice in a row, so leave out the one just hit."),
+        (
+            "a corner of two mirrors",
+            corner,
+            (1, 1, 1),
+            (-1, -0.2, -0.5),
+            [2, 1],
+            True,
+            True,
+            "after a bounce the hit point is rounded and may lie just behind the mirror: the "
+            "next search can find the same triangle again at t ~ 1e-16. A flat mirror cannot "
+            "be hit twice in a row, so leave out the one just hit.",
+        ),
     ]
     cases = []
     for label, tris, p0, v0, want, hard, reveal, hint in raw:
-        args = {"triangles": [tuple(np.array(q, float) for q in t) for t in tris],
-                "p0": np.array(p0, float), "v0": _unit(v0)}
+        args = {
+            "triangles": [tuple(np.array(q, float) for q in t) for t in tris],
+            "p0": np.array(p0, float),
+            "v0": _unit(v0),
+        }
         cases.append(Case(label, args, want, hint, hard, reveal))
     return cases
 
@@ -288,6 +518,7 @@ def check_bounces(bounce_sequence, *, time_limit=None):
     >>> check_bounces(lambda triangles, p0, v0: [1, 2]).status
     'not yet'
     """
+
     def compare(got, case):
         seq = _triangle_numbers(got, len(case.expected))
         want = case.expected
@@ -296,12 +527,14 @@ def check_bounces(bounce_sequence, *, time_limit=None):
         if not case.reveal:
             if len(seq) != len(want):
                 raise _Wrong(f"you found {len(seq)} bounces; that is not the right number")
-            raise _Wrong("the right number of bounces, but not the right triangles "
-                         "(count triangles from 1)")
+            raise _Wrong(
+                "the right number of bounces, but not the right triangles (count triangles from 1)"
+            )
         raise _Wrong(f"got {seq}{'...' if len(seq) > len(want) else ''}")
 
-    return run_cases("bounce_sequence", bounce_sequence, bounce_cases(), compare,
-                     time_limit=time_limit)
+    return run_cases(
+        "bounce_sequence", bounce_sequence, bounce_cases(), compare, time_limit=time_limit
+    )
 
 
 # === Exercise 5: refraction and reflectance === #
@@ -312,20 +545,62 @@ def refraction_cases():
     from ..refraction import snell
 
     raw = [
-        ("straight in", (0, 0, -1), (0, 0, 1), 1 / 1.5, False,
-         "along the normal nothing bends: v1 = v0."),
-        ("into glass", (0.6, 0, -0.8), (0, 0, 1), 1 / 1.5, False,
-         "keep the tangential part v0 + cos_i n, scaled by eta; then add -cos_t n."),
-        ("a tilted surface", (0.3, -0.2, -0.9), (0.1, 0.2, 1), 1 / 1.33, False,
-         "cos_i = -v0 . n with the whole dot product."),
-        ("out of glass", (0.5, 0, -1), (0, 0, 1), 1.5, False,
-         "eta = n1 / n2 > 1 when leaving glass: the ray bends away from the normal."),
-        ("no change of medium", (0.6, 0.48, -0.64), (0, 0, 1), 1.0, False,
-         "eta = 1: the ray goes straight on."),
-        ("total internal reflection", (0.8, 0, -0.6), (0, 0, 1), 1.5, True,
-         "eta^2 sin_i^2 > 1 leaves no real cos_t: return None (total internal reflection)."),
-        ("grazing, into glass", (1, 0, -1e-6), (0, 0, 1), 1 / 1.5, True,
-         "near 90 degrees the ray enters at nearly the critical angle; it still enters."),
+        (
+            "straight in",
+            (0, 0, -1),
+            (0, 0, 1),
+            1 / 1.5,
+            False,
+            "along the normal nothing bends: v1 = v0.",
+        ),
+        (
+            "into glass",
+            (0.6, 0, -0.8),
+            (0, 0, 1),
+            1 / 1.5,
+            False,
+            "keep the tangential part v0 + cos_i n, scaled by eta; then add -cos_t n.",
+        ),
+        (
+            "a tilted surface",
+            (0.3, -0.2, -0.9),
+            (0.1, 0.2, 1),
+            1 / 1.33,
+            False,
+            "cos_i = -v0 . n with the whole dot product.",
+        ),
+        (
+            "out of glass",
+            (0.5, 0, -1),
+            (0, 0, 1),
+            1.5,
+            False,
+            "eta = n1 / n2 > 1 when leaving glass: the ray bends away from the normal.",
+        ),
+        (
+            "no change of medium",
+            (0.6, 0.48, -0.64),
+            (0, 0, 1),
+            1.0,
+            False,
+            "eta = 1: the ray goes straight on.",
+        ),
+        (
+            "total internal reflection",
+            (0.8, 0, -0.6),
+            (0, 0, 1),
+            1.5,
+            True,
+            "eta^2 sin_i^2 > 1 leaves no real cos_t: return None (total internal reflection).",
+        ),
+        (
+            "grazing, into glass",
+            (1, 0, -1e-6),
+            (0, 0, 1),
+            1 / 1.5,
+            True,
+            "near 90 degrees the ray enters at nearly the critical angle; it still enters.",
+        ),
     ]
     cases = []
     for label, v0, n, eta, hard, hint in raw:
@@ -341,6 +616,7 @@ def check_refract(refract_dir, *, time_limit=None):
     >>> check_refract(lambda v0, n, eta: v0).status  # straight on: right only along the normal
     'not yet'
     """
+
     def compare(got, case):
         if case.expected is None:
             if got is not None:
@@ -362,17 +638,33 @@ def check_schlick(schlick_R, *, time_limit=None):
     """
     from ..reflectance import schlick
 
-    raw = [("straight in", 1.0, 1.0, 1.5, False, "at cos_i = 1 Schlick gives R0 exactly."),
-           ("oblique", 0.5, 1.0, 1.5, False, "R = R0 + (1 - R0)(1 - cos)^5."),
-           ("grazing", 0.0, 1.0, 1.5, False, "at cos_i = 0 every surface reflects everything."),
-           ("water", 0.3, 1.0, 1.33, False, "R0 = ((n1 - n2) / (n1 + n2))^2."),
-           ("from glass into air", 0.9, 1.5, 1.0, True,
+    raw = [
+        ("straight in", 1.0, 1.0, 1.5, False, "at cos_i = 1 Schlick gives R0 exactly."),
+        ("oblique", 0.5, 1.0, 1.5, False, "R = R0 + (1 - R0)(1 - cos)^5."),
+        ("grazing", 0.0, 1.0, 1.5, False, "at cos_i = 0 every surface reflects everything."),
+        ("water", 0.3, 1.0, 1.33, False, "R0 = ((n1 - n2) / (n1 + n2))^2."),
+        (
+            "from glass into air",
+            0.9,
+            1.5,
+            1.0,
+            True,
             "going into the less dense medium, use the cosine on that side, cos_t (from "
-            "Snell's law), in (1 - cos)^5: with cos_i the steep rise comes at the wrong angle."),
-           ("total internal reflection", 0.5, 1.5, 1.0, True,
-            "past the critical angle all light is reflected: R = 1.")]
-    cases = [Case(label, {"cos_i": c, "n1": n1, "n2": n2}, schlick(c, n1, n2), hint, hard)
-             for label, c, n1, n2, hard, hint in raw]
+            "Snell's law), in (1 - cos)^5: with cos_i the steep rise comes at the wrong angle.",
+        ),
+        (
+            "total internal reflection",
+            0.5,
+            1.5,
+            1.0,
+            True,
+            "past the critical angle all light is reflected: R = 1.",
+        ),
+    ]
+    cases = [
+        Case(label, {"cos_i": c, "n1": n1, "n2": n2}, schlick(c, n1, n2), hint, hard)
+        for label, c, n1, n2, hard, hint in raw
+    ]
 
     def compare(got, case):
         _close(_number(got, "R"), case.expected, "R", 1e-9)
@@ -391,15 +683,31 @@ def aim_scenes():
     ex6, p0, _, _ = exercises.spheres_scene()
     pair = Scene([Sphere([-1.05, 0, 0], 1), Sphere([1.05, 0, 0], 1)])
     trio = Scene([Sphere([-1.1, 0, 0], 1), Sphere([1.1, 0, 0], 1), Sphere([0, 1.8, 0], 1)])
-    return [("exercise 6's three spheres", ex6, p0,
-             "search over directions v0 = (x, y, -1) and count the hits on each sphere "
-             "(Scene.trace_many traces many aims at once).", False),
-            ("two spheres 0.1 apart", pair, np.array([0.0, 0.3, 3.0]),
-             "aim into the gap between the spheres.", False),
-            ("three spheres seen from far above", trio, np.array([0.1, 0.2, 10.0]),
-             "from far away a tiny change of aim moves the ray a lot at the spheres: the aims "
-             "that work are narrow. Search a finer grid around the best aim of a coarse one.",
-             True)]
+    return [
+        (
+            "exercise 6's three spheres",
+            ex6,
+            p0,
+            "search over directions v0 = (x, y, -1) and count the hits on each sphere "
+            "(Scene.trace_many traces many aims at once).",
+            False,
+        ),
+        (
+            "two spheres 0.1 apart",
+            pair,
+            np.array([0.0, 0.3, 3.0]),
+            "aim into the gap between the spheres.",
+            False,
+        ),
+        (
+            "three spheres seen from far above",
+            trio,
+            np.array([0.1, 0.2, 10.0]),
+            "from far away a tiny change of aim moves the ray a lot at the spheres: the aims "
+            "that work are narrow. Search a finer grid around the best aim of a coarse one.",
+            True,
+        ),
+    ]
 
 
 def check_aim(find_aim, min_each=2, *, time_limit=None):
@@ -420,10 +728,13 @@ def check_aim(find_aim, min_each=2, *, time_limit=None):
             raise _Wrong("v0 is the zero vector")
         scene = case.args["scene"]
         path = scene.trace(case.args["p0"], v0, max_bounces=100)
-        counts = np.bincount(np.asarray(path.hits, dtype=int),
-                             minlength=len(scene.objects)).tolist()
+        counts = np.bincount(
+            np.asarray(path.hits, dtype=int), minlength=len(scene.objects)
+        ).tolist()
         if min(counts) < case.expected:
-            raise _Wrong(f"from v0 = {_show(v0)} the ray hits the spheres {counts} times; "
-                         f"each one needs at least {case.expected}")
+            raise _Wrong(
+                f"from v0 = {_show(v0)} the ray hits the spheres {counts} times; "
+                f"each one needs at least {case.expected}"
+            )
 
     return run_cases("find_aim", find_aim, cases, compare, time_limit=time_limit)

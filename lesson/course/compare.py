@@ -12,7 +12,7 @@ from collections.abc import Iterator, Mapping, Set
 
 import numpy as np
 
-from .grading import _Wrong, _show, _num
+from .grading import _num, _show, _Wrong
 
 
 def _reals(x, what, size):
@@ -40,7 +40,7 @@ def _reals(x, what, size):
         raise _Wrong(f"{what} should be {numbers}, got {_show(x)}") from None
     if a.size != size or (size > 1 and a.shape != (size,)):
         raise _Wrong(f"{what} should be {numbers}, got shape {a.shape}")
-    for item in (a.ravel().tolist() if a.dtype.kind == "O" else [a.ravel()[0]]):
+    for item in a.ravel().tolist() if a.dtype.kind == "O" else [a.ravel()[0]]:
         if isinstance(item, (complex, np.complexfloating)) or a.dtype.kind == "c":
             raise _Wrong(f"{what} should be real numbers, not complex: got {_show(x)}")
         if isinstance(item, (bool, np.bool_)):
@@ -74,8 +74,7 @@ def _hit_triple(got):
     if all(hasattr(got, a) for a in ("t", "point", "direction")):
         got = (got.t, got.point, got.direction)
     if not isinstance(got, (tuple, list)) or len(got) != 3:
-        raise _Wrong(f"return None for a miss, or the three values (t, p1, v1); "
-                     f"got {_show(got)}")
+        raise _Wrong(f"return None for a miss, or the three values (t, p1, v1); got {_show(got)}")
     return _number(got[0], "t"), _vector(got[1], "p1"), _vector(got[2], "v1")
 
 
@@ -121,16 +120,19 @@ def _triangle_numbers(got, n):
     lesson.course.grading._Wrong: return a list such as [1, 2], not a list_iterator (make a list of the triangle numbers)
     """
     if isinstance(got, (str, bytes, bytearray, Mapping, Set, Iterator)):
-        raise _Wrong(f"return a list such as [1, 2], not a {type(got).__name__} "
-                     "(make a list of the triangle numbers)")
+        raise _Wrong(
+            f"return a list such as [1, 2], not a {type(got).__name__} "
+            "(make a list of the triangle numbers)"
+        )
     if isinstance(got, np.ndarray) and got.ndim == 1:
         got = got.tolist() if got.size <= n + 1 else got[: n + 1].tolist() + [0]
     if not isinstance(got, (list, tuple)):
         raise _Wrong(f"return a list of triangle numbers such as [1, 2], got {_show(got)}")
     seq = []
     for x in got[: n + 1]:
-        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer,
-                                                                  np.floating)):
+        if isinstance(x, (bool, np.bool_)) or not isinstance(
+            x, (int, float, np.integer, np.floating)
+        ):
             raise _Wrong(f"triangle numbers are whole numbers, got {_show(x)}")
         if not (math.isfinite(x) and float(x) == int(x)):
             raise _Wrong("triangle numbers are whole numbers")

@@ -150,8 +150,10 @@ def _signature_problem(name, fn, params):
     try:
         sig.bind(*params)
     except TypeError:
-        return (f"not yet: {name} should take ({', '.join(params)}), in that order; "
-                f"yours takes {_short(str(sig))}.")
+        return (
+            f"not yet: {name} should take ({', '.join(params)}), in that order; "
+            f"yours takes {_short(str(sig))}."
+        )
     return None
 
 
@@ -167,13 +169,27 @@ def _code(fn):
             break
     code = getattr(fn, "__code__", None)
     if code is None and not inspect.isroutine(fn):
-        code = getattr(getattr(type(fn), "__call__", None), "__code__", None)
+        code = getattr(getattr(type(fn), "__call__", None), "__code__", None)  # noqa: B004 (its code)
     return code if inspect.iscode(code) else None
 
 
-_STUB_OPS = {"RESUME", "NOP", "CACHE", "EXTENDED_ARG", "COPY_FREE_VARS", "MAKE_CELL",
-             "LOAD_GLOBAL", "LOAD_NAME", "LOAD_CONST", "PUSH_NULL", "PRECALL", "CALL",
-             "CALL_FUNCTION", "KW_NAMES", "RAISE_VARARGS"}
+_STUB_OPS = {
+    "RESUME",
+    "NOP",
+    "CACHE",
+    "EXTENDED_ARG",
+    "COPY_FREE_VARS",
+    "MAKE_CELL",
+    "LOAD_GLOBAL",
+    "LOAD_NAME",
+    "LOAD_CONST",
+    "PUSH_NULL",
+    "PRECALL",
+    "CALL",
+    "CALL_FUNCTION",
+    "KW_NAMES",
+    "RAISE_VARARGS",
+}
 
 
 def _only_raises(code):
@@ -191,8 +207,9 @@ def _only_raises(code):
     for ins in dis.get_instructions(code):
         if ins.opname == "RAISE_VARARGS":
             return True
-        if ins.opname not in _STUB_OPS or (ins.opname in ("LOAD_GLOBAL", "LOAD_NAME")
-                                           and ins.argval != "NotImplementedError"):
+        if ins.opname not in _STUB_OPS or (
+            ins.opname in ("LOAD_GLOBAL", "LOAD_NAME") and ins.argval != "NotImplementedError"
+        ):
             return False
     return False
 
@@ -237,13 +254,17 @@ def run_cases(name, fn, cases, compare, show_expected=_show, *, time_limit):
         try:
             feedback = _run_case(name, fn, code, case, k, where, compare, show_expected, seconds)
         except KeyboardInterrupt:
-            raise KeyboardInterrupt(f"the check of {name} was stopped during {where}; "
-                                    f"input: {_show_args(case.args)}") from None
+            raise KeyboardInterrupt(
+                f"the check of {name} was stopped during {where}; input: {_show_args(case.args)}"
+            ) from None
         if feedback is not None:
             return feedback
     n_hard = sum(c.hard for c in cases)
-    return Feedback(CORRECT, f"correct: {name} passes all {len(cases)} cases "
-                             f"({len(cases) - n_hard} ordinary, {n_hard} hard).")
+    return Feedback(
+        CORRECT,
+        f"correct: {name} passes all {len(cases)} cases "
+        f"({len(cases) - n_hard} ordinary, {n_hard} hard).",
+    )
 
 
 def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
@@ -253,15 +274,18 @@ def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
     if isinstance(called.error, KeyboardInterrupt):
         raise called.error
     if called.timed_out:
-        problem = (f"your {name} did not return within {_num(seconds)} s on case {k}: "
-                   "a loop that never ends, or a long sleep?")
+        problem = (
+            f"your {name} did not return within {_num(seconds)} s on case {k}: "
+            "a loop that never ends, or a long sleep?"
+        )
     elif called.error is not None:
         if k == 1 and _is_stub(code, called.error):
             return _not_answered(name)
         error = called.error
         detail = quietly(lambda: _short(str(error), 200), "", seconds)
-        problem = f"your {name} raised {type(error).__name__} on case {k}" + \
-            (f": {detail}" if detail else "")
+        problem = f"your {name} raised {type(error).__name__} on case {k}" + (
+            f": {detail}" if detail else ""
+        )
     else:
         got = called.value
         checked = attempt(lambda: compare(got, case), seconds)
@@ -272,17 +296,22 @@ def _run_case(name, fn, code, case, k, where, compare, show_expected, seconds):
         if isinstance(checked.error, _Wrong):
             problem = str(checked.error)
         else:  # an answer of a kind the comparison cannot even read, or that takes for ever
-            why = (f"reading it took more than {_num(seconds)} s" if checked.timed_out
-                   else quietly(lambda: _raised(checked.error), type(checked.error).__name__,
-                              seconds))
+            why = (
+                f"reading it took more than {_num(seconds)} s"
+                if checked.timed_out
+                else quietly(lambda: _raised(checked.error), type(checked.error).__name__, seconds)
+            )
             shown = quietly(lambda: _show(got), f"a {type(got).__name__}", seconds)
             problem = f"could not read the answer {shown} ({why})"
     return _not_yet(where, case, problem, show_expected)
 
 
 def _not_answered(name):
-    return Feedback(NOT_ANSWERED, f"not answered yet: {name} is still the stub. Write it, "
-                                  "run its cell, then run this check again.")
+    return Feedback(
+        NOT_ANSWERED,
+        f"not answered yet: {name} is still the stub. Write it, "
+        "run its cell, then run this check again.",
+    )
 
 
 def _not_yet(where, case, problem, show_expected):

@@ -66,9 +66,10 @@ def draw_path(ax, p0, points, v_last, tail=1.0, inside=None):
     """
     pts = np.vstack([np.asarray(p0, float)[None], np.asarray(points, float).reshape(-1, 3)])
     for k in range(len(pts) - 1):
-        color = INCOMING if k == 0 else (
-            REFRACTED if inside is not None and inside[k] else REFLECTED)
-        ax.plot(*pts[k:k + 2].T, color=color, linewidth=2)
+        color = (
+            INCOMING if k == 0 else (REFRACTED if inside is not None and inside[k] else REFLECTED)
+        )
+        ax.plot(*pts[k : k + 2].T, color=color, linewidth=2)
     end = pts[-1] + tail * np.asarray(v_last, float)
     color = INCOMING if len(pts) == 1 else REFLECTED
     ax.plot(*np.array([pts[-1], end]).T, color=color, linewidth=2, linestyle="--")
@@ -135,8 +136,9 @@ def triangle_figure(p0, v0, q1, q2, q3, method="watertight"):
     else:
         keep.append(draw_path(ax, p0, [hit.point], hit.direction, tail=hit.t))
         draw_normal(ax, hit.point, hit.normal, 0.3 * size)
-        ax.set_title(f"t = {hit.t:.4f}, (t2, t3) = ({hit.barycentric[0]:.4f}, "
-                     f"{hit.barycentric[1]:.4f})")
+        ax.set_title(
+            f"t = {hit.t:.4f}, (t2, t3) = ({hit.barycentric[0]:.4f}, {hit.barycentric[1]:.4f})"
+        )
     equal_axes(ax, np.vstack(keep))
     return fig
 
@@ -213,8 +215,10 @@ def glass_figure(index, impact):
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     objects = glass_scene(index).objects
     v_last = path.directions[-1] if len(path) else v0
-    keep = [draw_objects(ax, objects),
-            draw_path(ax, p0, path.points, v_last, 1.5, _inside_glass(objects, p0, path.points))]
+    keep = [
+        draw_objects(ax, objects),
+        draw_path(ax, p0, path.points, v_last, 1.5, _inside_glass(objects, p0, path.points)),
+    ]
     equal_axes(ax, np.vstack(keep), pad=0)
     ax.view_init(elev=60, azim=-90)  # nearly from above: the ray stays in the plane z = 0
     ax.set_title(", ".join(path.events) or "miss")
@@ -228,8 +232,13 @@ def triangles_figure(bounce=4):
     from ..tracer.exercises import triangles_path, triangles_scene
 
     path = triangles_path()
-    return path_figure(triangles_scene().objects, path, upto=bounce, tail=1.5,
-                       title=f"bounce {int(bounce)} of {len(path)}")
+    return path_figure(
+        triangles_scene().objects,
+        path,
+        upto=bounce,
+        tail=1.5,
+        title=f"bounce {int(bounce)} of {len(path)}",
+    )
 
 
 def spheres_figure(v0_x, v0_y, max_bounces=30):

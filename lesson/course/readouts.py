@@ -35,8 +35,11 @@ def plane_rays(p0_z, angle, tilt):
     [[0.0, 0.0, 2.0], [0.7071, 0.0, -0.7071], [0.0, 0.0, 1.0]]
     """
     a, b = _deg(angle), _deg(tilt)
-    return (np.array([0.0, 0.0, float(p0_z)]), np.array([np.sin(a), 0.0, -np.cos(a)]),
-            np.array([np.sin(b), 0.0, np.cos(b)]))
+    return (
+        np.array([0.0, 0.0, float(p0_z)]),
+        np.array([np.sin(a), 0.0, -np.cos(a)]),
+        np.array([np.sin(b), 0.0, np.cos(b)]),
+    )
 
 
 def plane_readout(p0_z, angle, tilt):
@@ -55,8 +58,7 @@ def plane_readout(p0_z, angle, tilt):
     cos = fmt(v0 @ n)
     if hit is None:
         return "miss: the ray does not meet the plane\n" + _lines(**{"v0 . n": cos})
-    return _lines(t=fmt(hit.t), p1=fmt(hit.point), v1=fmt(hit.direction),
-                  **{"v0 . n": cos})
+    return _lines(t=fmt(hit.t), p1=fmt(hit.point), v1=fmt(hit.direction), **{"v0 . n": cos})
 
 
 def sphere_rays(offset, p0_z):
@@ -81,8 +83,9 @@ def sphere_readout(offset, p0_z):
     hit = intersect_sphere(p0, v0, 1.0)
     if hit is None:
         return _lines(start=start) + "\nmiss: the ray does not meet the sphere"
-    return _lines(start=start, t=fmt(hit.t), p1=fmt(hit.point), n=fmt(hit.normal),
-                  v1=fmt(hit.direction))
+    return _lines(
+        start=start, t=fmt(hit.t), p1=fmt(hit.point), n=fmt(hit.normal), v1=fmt(hit.direction)
+    )
 
 
 def triangle_rays(p0_x, p0_y):
@@ -104,8 +107,9 @@ def triangle_readout(p0_x, p0_y):
     hit = intersect_triangle(*triangle_rays(p0_x, p0_y), *TRIANGLE)
     if hit is None:
         return "miss: the ray does not meet the triangle"
-    return _lines(t=fmt(hit.t), p1=fmt(hit.point), v1=fmt(hit.direction),
-                  **{"(t2, t3)": fmt(hit.barycentric)})
+    return _lines(
+        t=fmt(hit.t), p1=fmt(hit.point), v1=fmt(hit.direction), **{"(t2, t3)": fmt(hit.barycentric)}
+    )
 
 
 def triangles_readout(bounce):
@@ -123,8 +127,11 @@ def triangles_readout(bounce):
         raise ValueError(f"bounce must be between 0 and {len(path)}, got {bounce!r}")
     if k == 0:
         return _lines(bounce=0, p0=fmt(path.p0), v0=fmt(path.v0))
-    return _lines(bounce=k, triangle=int(path.hits[k - 1]) + 1,
-                  **{f"p{k}": fmt(path.points[k - 1]), f"v{k}": fmt(path.directions[k - 1])})
+    return _lines(
+        bounce=k,
+        triangle=int(path.hits[k - 1]) + 1,
+        **{f"p{k}": fmt(path.points[k - 1]), f"v{k}": fmt(path.directions[k - 1])},
+    )
 
 
 def glass_readout(index, impact):
@@ -149,11 +156,16 @@ def glass_readout(index, impact):
         return "miss: the ray does not meet the sphere"
     lines = [f"t = {fmt(np.linalg.norm(path.points[0] - p0))}"]
     for k in range(len(path)):
-        lines += [f"event {k + 1} = {path.events[k]}", f"p{k + 1} = {fmt(path.points[k])}",
-                  f"v{k + 1} = {fmt(path.directions[k])}"]
+        lines += [
+            f"event {k + 1} = {path.events[k]}",
+            f"p{k + 1} = {fmt(path.points[k])}",
+            f"v{k + 1} = {fmt(path.directions[k])}",
+        ]
     cos_i = float(np.clip(-v0 @ path.points[0], 0, 1))  # the unit sphere's normal is p1
-    lines += [f"R fresnel = {fmt(fresnel(cos_i, 1.0, index))}",
-              f"R schlick = {fmt(schlick(cos_i, 1.0, index))}"]
+    lines += [
+        f"R fresnel = {fmt(fresnel(cos_i, 1.0, index))}",
+        f"R schlick = {fmt(schlick(cos_i, 1.0, index))}",
+    ]
     return "\n".join(lines)
 
 

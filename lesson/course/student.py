@@ -120,9 +120,12 @@ def differences(solutions=ROOT / "solutions", notebooks=ROOT / "notebooks"):
     """File names in `notebooks` that are missing, stale or not made from `solutions`."""
     wanted = generate(solutions)
     have = {p.name for p in Path(notebooks).glob("*.ipynb")}
-    stale = [name for name, text in wanted.items()
-             if not (Path(notebooks) / name).exists()
-             or (Path(notebooks) / name).read_text(encoding="utf-8") != text]
+    stale = [
+        name
+        for name, text in wanted.items()
+        if not (Path(notebooks) / name).exists()
+        or (Path(notebooks) / name).read_text(encoding="utf-8") != text
+    ]
     return sorted(stale + sorted(have - set(wanted)))
 
 
@@ -132,9 +135,13 @@ def execute(path, timeout=120):
     import nbformat
 
     nb = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=timeout, kernel_name="python3",
-                                     resources={"metadata": {"path": str(Path(path).parent)}},
-                                     store_widget_state=True)
+    client = nbclient.NotebookClient(
+        nb,
+        timeout=timeout,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(Path(path).parent)}},
+        store_widget_state=True,
+    )
     client.execute()
     # Stored widget state holds random model ids and every redraw's PNG: leave it out.
     nb.metadata.pop("widgets", None)
@@ -144,14 +151,21 @@ def execute(path, timeout=120):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m lesson.course.student",
-                                     description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m lesson.course.student", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--solutions", type=Path, default=ROOT / "solutions")
     parser.add_argument("--notebooks", type=Path, default=ROOT / "notebooks")
-    parser.add_argument("--check", action="store_true",
-                        help="write nothing; exit 1 if notebooks/ differs from what would be made")
-    parser.add_argument("--execute", action="store_true",
-                        help="first run every solution notebook and store its outputs")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="write nothing; exit 1 if notebooks/ differs from what would be made",
+    )
+    parser.add_argument(
+        "--execute",
+        action="store_true",
+        help="first run every solution notebook and store its outputs",
+    )
     args = parser.parse_args(argv)
     try:
         if args.check:

@@ -119,12 +119,29 @@ spheres_panel()      notebook 06_many_spheres
 """
 
 # The scenes and the pure functions keep their names here: the notebooks and tests use them.
-from ..tracer.exercises import TRIANGLE, TRIANGLES, glass_path, glass_rays  # noqa: F401
-from ..tracer.exercises import spheres_scene, triangles_path  # noqa: F401
+from ..tracer.exercises import (  # noqa: F401  # noqa: F401
+    TRIANGLE,
+    TRIANGLES,
+    glass_path,
+    glass_rays,
+    spheres_scene,
+    triangles_path,
+)
 from .readouts import (  # noqa: F401
-    bounce_counts, glass_readout, html_text, plane_rays, plane_readout, readout_html, search_aim,
-    sphere_rays, sphere_readout, spheres_readout, triangle_rays, triangle_readout,
-    triangles_readout)
+    bounce_counts,
+    glass_readout,
+    html_text,
+    plane_rays,
+    plane_readout,
+    readout_html,
+    search_aim,
+    sphere_rays,
+    sphere_readout,
+    spheres_readout,
+    triangle_rays,
+    triangle_readout,
+    triangles_readout,
+)
 
 # === Pictures for the slider values (the plotting module does the drawing) === #
 
@@ -169,27 +186,50 @@ def spheres_picture(v0_x, v0_y, max_bounces):
 
 # (keyword, description, kind, default, min, max, step), as documented above.
 PANELS = {
-    "plane": ([("p0_z", "p0 z", "float", 2.0, 0.5, 4.0, 0.1),
-               ("angle", "angle", "float", 45.0, -80.0, 80.0, 1.0),
-               ("tilt", "tilt", "float", 0.0, -30.0, 30.0, 1.0)],
-              plane_readout, plane_picture),
-    "sphere": ([("offset", "offset", "float", 0.5, -1.2, 1.2, 0.05),
-                ("p0_z", "p0 z", "float", -3.0, -3.0, 3.0, 0.1)],
-               sphere_readout, sphere_picture),
-    "triangle": ([("p0_x", "p0 x", "float", 3.0, 0.0, 6.0, 0.05),
-                  ("p0_y", "p0 y", "float", 2.0, -1.0, 6.0, 0.05)],
-                 triangle_readout, triangle_picture),
-    "triangles": ([("bounce", "bounce", "int", 4, 0, 4, 1)],
-                  triangles_readout, triangles_picture),
-    "glass": ([("index", "index", "float", 1.5, 0.5, 2.5, 0.01),
-               ("impact", "impact", "float", 0.5, 0.0, 0.99, 0.01)],
-              glass_readout, glass_picture),
-    "spheres": ([("v0_x", "v0 x", "float", -0.1148, -0.4, 0.4, 0.0001),
-                 ("v0_y", "v0 y", "float", -0.0268, -0.4, 0.4, 0.0001),
-                 ("max_bounces", "max bounces", "int", 30, 1, 60, 1)],
-                spheres_readout, spheres_picture),
+    "plane": (
+        [
+            ("p0_z", "p0 z", "float", 2.0, 0.5, 4.0, 0.1),
+            ("angle", "angle", "float", 45.0, -80.0, 80.0, 1.0),
+            ("tilt", "tilt", "float", 0.0, -30.0, 30.0, 1.0),
+        ],
+        plane_readout,
+        plane_picture,
+    ),
+    "sphere": (
+        [
+            ("offset", "offset", "float", 0.5, -1.2, 1.2, 0.05),
+            ("p0_z", "p0 z", "float", -3.0, -3.0, 3.0, 0.1),
+        ],
+        sphere_readout,
+        sphere_picture,
+    ),
+    "triangle": (
+        [
+            ("p0_x", "p0 x", "float", 3.0, 0.0, 6.0, 0.05),
+            ("p0_y", "p0 y", "float", 2.0, -1.0, 6.0, 0.05),
+        ],
+        triangle_readout,
+        triangle_picture,
+    ),
+    "triangles": ([("bounce", "bounce", "int", 4, 0, 4, 1)], triangles_readout, triangles_picture),
+    "glass": (
+        [
+            ("index", "index", "float", 1.5, 0.5, 2.5, 0.01),
+            ("impact", "impact", "float", 0.5, 0.0, 0.99, 0.01),
+        ],
+        glass_readout,
+        glass_picture,
+    ),
+    "spheres": (
+        [
+            ("v0_x", "v0 x", "float", -0.1148, -0.4, 0.4, 0.0001),
+            ("v0_y", "v0 y", "float", -0.0268, -0.4, 0.4, 0.0001),
+            ("max_bounces", "max bounces", "int", 30, 1, 60, 1),
+        ],
+        spheres_readout,
+        spheres_picture,
+    ),
 }
-
 
 
 def defaults(name):
@@ -236,15 +276,23 @@ class Panel:
         for kw, description, kind, default, lo, hi, step in specs:
             cls = ipywidgets.IntSlider if kind == "int" else ipywidgets.FloatSlider
             extra = {} if kind == "int" else {"readout_format": ".4f" if step < 0.01 else ".2f"}
-            self.sliders[kw] = cls(value=default, min=lo, max=hi, step=step,
-                                   description=description, continuous_update=False,
-                                   style={"description_width": "initial"}, **extra)
+            self.sliders[kw] = cls(
+                value=default,
+                min=lo,
+                max=hi,
+                step=step,
+                description=description,
+                continuous_update=False,
+                style={"description_width": "initial"},
+                **extra,
+            )
         self.output = ipywidgets.Output()
         self.readout = ipywidgets.HTML()
         self.readout.add_class("lesson-readout")
         self.buttons = list(buttons)
-        self.widget = ipywidgets.VBox([*self.sliders.values(), *self.buttons, self.output,
-                                       self.readout])
+        self.widget = ipywidgets.VBox(
+            [*self.sliders.values(), *self.buttons, self.output, self.readout]
+        )
         self._holding = False
         for s in self.sliders.values():
             s.observe(self._changed, names="value")

@@ -62,6 +62,7 @@ def refraction(v0, n, eta):
 
 # === Whole paths: the tracer in exact arithmetic === #
 
+
 def trace(objects, p0, v0, max_bounces):
     """Follow one ray through mirrors (objects of `lesson.tracer.kinds`) exactly.
 
@@ -103,6 +104,7 @@ def trace(objects, p0, v0, max_bounces):
 
 
 # === How hard is the problem itself? === #
+
 
 def ulp_neighbours(x, dtype):
     """x one float down and one float up in `dtype` (x must be exactly representable)."""
@@ -148,8 +150,10 @@ def condition(solve, inputs, dtype, value="t"):
                         worst[k] = max(worst[k], _distance(_value(out, k), ref))
             for k in names:
                 total[k] += worst[k]
-    limit = {k: float("nan") if refs[k] is None else total[k] / max(_size(refs[k]), 1e-300)
-             for k in names}
+    limit = {
+        k: float("nan") if refs[k] is None else total[k] / max(_size(refs[k]), 1e-300)
+        for k in names
+    }
     return (limit[value] if isinstance(value, str) else limit), flips
 
 

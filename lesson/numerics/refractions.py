@@ -94,33 +94,59 @@ def _refraction_cases():
     for sign, side in ((-1, "below"), (1, "above")):
         for delta in (1e-6, 1e-12):
             v0, n = _angle_ray(_critical_mp() + sign * delta, rot)
-            out.append(RefractionCase(
-                f"critical{sign * delta:+.0e}",
-                f"glass to air, {delta:g} rad {side} the critical angle",
-                "sin2_t = eta^2 sin^2 theta_i is within ~1e-6 / 1e-12 of 1: cos_t = sqrt(1 - sin2_t) "
-                "is ill-conditioned and one rounding can flip the TIR decision",
-                "total internal reflection" if sign > 0 else
-                f"refracts, cos_t = {np.sqrt(2 * delta * 1.5 * np.cos(CRITICAL) * 1.5 * np.sin(CRITICAL)):.3g}",
-                {"v0": v0, "n": n, "eta": 1.5}, hit=sign < 0))
+            out.append(
+                RefractionCase(
+                    f"critical{sign * delta:+.0e}",
+                    f"glass to air, {delta:g} rad {side} the critical angle",
+                    "sin2_t = eta^2 sin^2 theta_i is within ~1e-6 / 1e-12 of 1: cos_t = sqrt(1 - sin2_t) "
+                    "is ill-conditioned and one rounding can flip the TIR decision",
+                    "total internal reflection"
+                    if sign > 0
+                    else f"refracts, cos_t = {np.sqrt(2 * delta * 1.5 * np.cos(CRITICAL) * 1.5 * np.sin(CRITICAL)):.3g}",
+                    {"v0": v0, "n": n, "eta": 1.5},
+                    hit=sign < 0,
+                )
+            )
     v0, n = _angle_ray(1e-9, rot)
-    out.append(RefractionCase("near-normal", "air into glass 1e-9 rad from the normal",
-                    "cos_i rounds to 1, so acos gives theta_i = 0 and the angle route's "
-                    "v_t / sin theta_i is 0 / 0",
-                    "refracts, theta_t = 6.67e-10 rad", {"v0": v0, "n": n, "eta": 1 / 1.5}))
-    out.append(RefractionCase("normal", "air into glass exactly along the normal",
-                    "v_t = 0 and sin theta_i = 0: the angle route divides 0 by 0",
-                    "refracts straight on, v1 = v0", {"v0": -rot @ [0.0, 1.0, 0.0],
-                                                      "n": rot @ [0.0, 1.0, 0.0], "eta": 1 / 1.5}))
+    out.append(
+        RefractionCase(
+            "near-normal",
+            "air into glass 1e-9 rad from the normal",
+            "cos_i rounds to 1, so acos gives theta_i = 0 and the angle route's "
+            "v_t / sin theta_i is 0 / 0",
+            "refracts, theta_t = 6.67e-10 rad",
+            {"v0": v0, "n": n, "eta": 1 / 1.5},
+        )
+    )
+    out.append(
+        RefractionCase(
+            "normal",
+            "air into glass exactly along the normal",
+            "v_t = 0 and sin theta_i = 0: the angle route divides 0 by 0",
+            "refracts straight on, v1 = v0",
+            {"v0": -rot @ [0.0, 1.0, 0.0], "n": rot @ [0.0, 1.0, 0.0], "eta": 1 / 1.5},
+        )
+    )
     v0, n = _angle_ray(np.pi / 2 - 1e-9, rot)
-    out.append(RefractionCase("grazing", "air into glass 1e-9 rad from grazing",
-                    "cos_i ~ 1e-9 carries the whole answer's normal part",
-                    "refracts near the critical angle, theta_t = 0.7297 rad",
-                    {"v0": v0, "n": n, "eta": 1 / 1.5}))
+    out.append(
+        RefractionCase(
+            "grazing",
+            "air into glass 1e-9 rad from grazing",
+            "cos_i ~ 1e-9 carries the whole answer's normal part",
+            "refracts near the critical angle, theta_t = 0.7297 rad",
+            {"v0": v0, "n": n, "eta": 1 / 1.5},
+        )
+    )
     v0, n = _angle_ray(0.7, rot)
-    out.append(RefractionCase("non-unit", "glass to air at 0.7 rad, |v0| = 1e-4, |n| = 1e4",
-                    "the kernel needs unit vectors; 1e-4 and 1e4 must be normalised first",
-                    "refracts (0.7 rad < critical 0.7297 rad), |v1| = 1",
-                    {"v0": 1e-4 * v0, "n": 1e4 * n, "eta": 1.5}))
+    out.append(
+        RefractionCase(
+            "non-unit",
+            "glass to air at 0.7 rad, |v0| = 1e-4, |n| = 1e4",
+            "the kernel needs unit vectors; 1e-4 and 1e4 must be normalised first",
+            "refracts (0.7 rad < critical 0.7297 rad), |v1| = 1",
+            {"v0": 1e-4 * v0, "n": 1e4 * n, "eta": 1.5},
+        )
+    )
     return out
 
 

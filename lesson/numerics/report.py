@@ -44,6 +44,7 @@ _ERRORS = {"t": "err_t", "point": "err_p", "direction": "err_v"}
 
 # === One case, one method: the kernel's answer === #
 
+
 def compute(case, method, dtype):
     """Run `method` on `case` in `dtype`: a dict with t, point, direction, hit (or tir)."""
     x = case.cast(dtype)
@@ -62,11 +63,17 @@ def measure(case, method, dtype, ref=None, cond=None):
     got = compute(case, method, dtype)
     subject = case.subject
     key = subject.decision
-    row = {"case": case.name, "kind": case.kind, "method": method,
-           "dtype": np.dtype(dtype).name, "decision": got[key] == ref[key],
-           "nan": any(not np.all(np.isfinite(v)) for k, v in got.items() if k != key
-                      and k != "t"),
-           "err_t": None, "err_p": None, "err_v": None}
+    row = {
+        "case": case.name,
+        "kind": case.kind,
+        "method": method,
+        "dtype": np.dtype(dtype).name,
+        "decision": got[key] == ref[key],
+        "nan": any(not np.all(np.isfinite(v)) for k, v in got.items() if k != key and k != "t"),
+        "err_t": None,
+        "err_p": None,
+        "err_v": None,
+    }
     if all(got.get(k) is not None and ref.get(k) is not None for k in subject.compared):
         for k in subject.compared:
             row[_ERRORS[k]] = reference.relative_error(got[k], ref[k])
@@ -81,11 +88,13 @@ def measure(case, method, dtype, ref=None, cond=None):
 def conditioning(case, dtype):
     """({"t": limit, "direction": limit}, flips) of `case` in `dtype` (see
     `lesson.numerics.reference.condition`)."""
-    return reference.condition(case.subject.exact_case, case.cast(dtype), dtype,
-                               case.subject.values)
+    return reference.condition(
+        case.subject.exact_case, case.cast(dtype), dtype, case.subject.values
+    )
 
 
 # === Seams: rays aimed at shared edges and vertices === #
+
 
 def leaks(seam, method, count, dtype=np.float64, seed=0):
     """How many of `count` rays aimed at `seam` pass through it, hitting no triangle."""
@@ -99,6 +108,7 @@ def leaks(seam, method, count, dtype=np.float64, seed=0):
 
 # === Long paths === #
 
+
 def check_path(case, spawn, dtype=np.float64, methods=None):
     """Trace a `PathCase` with `spawn`: a dict of what went right and wrong."""
     scene = Scene(case.objects, methods=methods, spawn=spawn)
@@ -110,6 +120,7 @@ def check_path(case, spawn, dtype=np.float64, methods=None):
 
 
 # === Time per ray === #
+
 
 def _batch(case, dtype, n):
     x = case.cast(dtype)
@@ -148,6 +159,7 @@ def time_method(case, method, dtype, n, repeat=3):
 
 # === The whole report === #
 
+
 class _Progress:
     def __init__(self, stream, total):
         self.stream, self.total, self.done, self.start = stream, total, 0, time.perf_counter()
@@ -156,8 +168,10 @@ class _Progress:
         self.done += 1
         if self.stream is not None:
             bar = "#" * (30 * self.done // self.total)
-            self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} "
-                              f"{time.perf_counter() - self.start:5.1f}s {what:<28.28}")
+            self.stream.write(
+                f"\r[{bar:<30}] {self.done}/{self.total} "
+                f"{time.perf_counter() - self.start:5.1f}s {what:<28.28}"
+            )
             if self.done == self.total:
                 self.stream.write("\n")
             self.stream.flush()
@@ -173,8 +187,9 @@ def build(quick=False, rays=None, progress=None):
     timed = {}  # per kind, its first case
     for case in cases:
         timed.setdefault(case.kind, case)
-    steps = (len(cases) * len(DTYPES) + len(timed) * len(DTYPES) + len(seams)
-             + len(paths) * len(SPAWN))
+    steps = (
+        len(cases) * len(DTYPES) + len(timed) * len(DTYPES) + len(seams) + len(paths) * len(SPAWN)
+    )
     bar = _Progress(progress, steps)
     rows = []
     for case in cases:
@@ -190,26 +205,52 @@ def build(quick=False, rays=None, progress=None):
             for method in KINDS[kind]:
                 m = n // 10 if method in case.subject.slow else n
                 many, one = time_method(case, method, dtype, m, repeat=1 if quick else 3)
-                timing.append({"kind": kind, "method": method, "dtype": np.dtype(dtype).name,
-                               "per_ray": many, "one_ray": one, "rays": m})
+                timing.append(
+                    {
+                        "kind": kind,
+                        "method": method,
+                        "dtype": np.dtype(dtype).name,
+                        "per_ray": many,
+                        "one_ray": one,
+                        "rays": m,
+                    }
+                )
             bar.step(f"timing {kind}")
     seam_rows = []
     for seam in seams:
         for method in triangle.METHODS:
             leaked, total = leaks(seam, method, seam_rays)
-            seam_rows.append({"seam": seam.name, "method": method, "leaks": leaked,
-                              "rays": total})
+            seam_rows.append({"seam": seam.name, "method": method, "leaks": leaked, "rays": total})
         bar.step(f"seam {seam.name}")
     path_rows = []
     for case in paths:
         for spawn in SPAWN:
             path_rows.append(check_path(case, spawn))
             bar.step(f"path {case.name} {spawn}")
-    listing = [{"name": c.name, "kind": c.kind, "what": c.what, "why": c.why,
-                "answer": c.answer} for c in cases]
-    listing += [{"name": s.name, "kind": "seam", "what": s.what, "why": s.why,
-                 "answer": "every ray hits: zero leaks"} for s in seams]
-    listing += [{"name": p.name, "kind": "path", "what": p.what, "why": p.why,
-                 "answer": p.answer} for p in paths]
-    return {"quick": quick, "rays": n, "catalogue": listing, "cases": rows, "timing": timing,
-            "seams": seam_rows, "paths": path_rows}
+    listing = [
+        {"name": c.name, "kind": c.kind, "what": c.what, "why": c.why, "answer": c.answer}
+        for c in cases
+    ]
+    listing += [
+        {
+            "name": s.name,
+            "kind": "seam",
+            "what": s.what,
+            "why": s.why,
+            "answer": "every ray hits: zero leaks",
+        }
+        for s in seams
+    ]
+    listing += [
+        {"name": p.name, "kind": "path", "what": p.what, "why": p.why, "answer": p.answer}
+        for p in paths
+    ]
+    return {
+        "quick": quick,
+        "rays": n,
+        "catalogue": listing,
+        "cases": rows,
+        "timing": timing,
+        "seams": seam_rows,
+        "paths": path_rows,
+    }

@@ -12,53 +12,94 @@ from ..numbers import fmt_error
 from ..tracer.scene import SPAWN
 from . import catalogue, report
 
-
 # === The Markdown report === #
+
 
 def render(results):
     """The report as Markdown text."""
-    out = ["# Numerical robustness: error and time of every method", "",
-           "err t, err p: relative error of t and of the hit point; err v: error of the unit "
-           "direction leaving the surface; cond t, cond v: how far the exact t and direction "
-           "move, relative, when the inputs move by one rounding unit; ok: the hit/miss (or "
-           "refract/TIR) decision is right (flips: a move of one rounding unit changes the "
-           "exact decision, so no method can be trusted with it). Error near cond is the best "
-           "any method can do.", ""]
-    out += ["## The catalogue", "", "| case | kind | what | why it is hard | exact answer |",
-            "|---|---|---|---|---|"]
-    out += ["| " + " | ".join(c[k].replace("|", "\\|") for k in
-                              ("name", "kind", "what", "why", "answer")) + " |"
-            for c in results.get("catalogue", [])]
-    out += ["", "## Cases", "",
-            "| case | kind | dtype | method | err t | cond t | err p | err v | cond v | ok | "
-            "per ray | one ray |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "# Numerical robustness: error and time of every method",
+        "",
+        "err t, err p: relative error of t and of the hit point; err v: error of the unit "
+        "direction leaving the surface; cond t, cond v: how far the exact t and direction "
+        "move, relative, when the inputs move by one rounding unit; ok: the hit/miss (or "
+        "refract/TIR) decision is right (flips: a move of one rounding unit changes the "
+        "exact decision, so no method can be trusted with it). Error near cond is the best "
+        "any method can do.",
+        "",
+    ]
+    out += [
+        "## The catalogue",
+        "",
+        "| case | kind | what | why it is hard | exact answer |",
+        "|---|---|---|---|---|",
+    ]
+    out += [
+        "| "
+        + " | ".join(c[k].replace("|", "\\|") for k in ("name", "kind", "what", "why", "answer"))
+        + " |"
+        for c in results.get("catalogue", [])
+    ]
+    out += [
+        "",
+        "## Cases",
+        "",
+        "| case | kind | dtype | method | err t | cond t | err p | err v | cond v | ok | "
+        "per ray | one ray |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     times = {(t["kind"], t["method"], t["dtype"]): t for t in results["timing"]}
     for r in results["cases"]:
         tm = times[r["kind"], r["method"], r["dtype"]]
         flips = " flips" if r.get("flips") else ""
         mark = "" if r["method"] != report.DEFAULTS[r["kind"]] else " *"
-        out.append(f"| {r['case']} | {r['kind']} | {r['dtype']} | {r['method']}{mark} | "
-                   f"{fmt_error(r['err_t'])} | {fmt_error(r.get('cond_t'))} | {fmt_error(r['err_p'])} | "
-                   f"{fmt_error(r['err_v'])} | {fmt_error(r.get('cond_v'))} | "
-                   f"{'yes' if r['decision'] else 'NO'}{' NaN' if r['nan'] else ''}{flips} | "
-                   f"{tm['per_ray'] * 1e9:.0f} ns | {tm['one_ray'] * 1e6:.0f} us |")
-    out += ["", "\\* the default method. Times are per kind of surface and method (the "
-            "first case of each kind), below.", "", "## Time per ray", "",
-            f"Vectorised over {results['rays']:.0e} rays (1/10 as many for `solve`), and one "
-            "ray through the same numpy code.", "",
-            "| kind | method | dtype | per ray, vectorised | one ray |", "|---|---|---|---|---|"]
+        out.append(
+            f"| {r['case']} | {r['kind']} | {r['dtype']} | {r['method']}{mark} | "
+            f"{fmt_error(r['err_t'])} | {fmt_error(r.get('cond_t'))} | {fmt_error(r['err_p'])} | "
+            f"{fmt_error(r['err_v'])} | {fmt_error(r.get('cond_v'))} | "
+            f"{'yes' if r['decision'] else 'NO'}{' NaN' if r['nan'] else ''}{flips} | "
+            f"{tm['per_ray'] * 1e9:.0f} ns | {tm['one_ray'] * 1e6:.0f} us |"
+        )
+    out += [
+        "",
+        "\\* the default method. Times are per kind of surface and method (the "
+        "first case of each kind), below.",
+        "",
+        "## Time per ray",
+        "",
+        f"Vectorised over {results['rays']:.0e} rays (1/10 as many for `solve`), and one "
+        "ray through the same numpy code.",
+        "",
+        "| kind | method | dtype | per ray, vectorised | one ray |",
+        "|---|---|---|---|---|",
+    ]
     for r in results["timing"]:
-        out.append(f"| {r['kind']} | {r['method']} | {r['dtype']} | "
-                   f"{r['per_ray'] * 1e9:.1f} ns | {r['one_ray'] * 1e6:.1f} us |")
-    out += ["", "## Seams: rays through shared edges and vertices", "",
-            "| seam | method | leaks | rays |", "|---|---|---|---|"]
+        out.append(
+            f"| {r['kind']} | {r['method']} | {r['dtype']} | "
+            f"{r['per_ray'] * 1e9:.1f} ns | {r['one_ray'] * 1e6:.1f} us |"
+        )
+    out += [
+        "",
+        "## Seams: rays through shared edges and vertices",
+        "",
+        "| seam | method | leaks | rays |",
+        "|---|---|---|---|",
+    ]
     for r in results["seams"]:
         out.append(f"| {r['seam']} | {r['method']} | {r['leaks']} | {r['rays']} |")
-    out += ["", "## Long paths (default intersection methods, float64)", "",
-            "| case | spawn | ok | details |", "|---|---|---|---|"]
+    out += [
+        "",
+        "## Long paths (default intersection methods, float64)",
+        "",
+        "| case | spawn | ok | details |",
+        "|---|---|---|---|",
+    ]
     for r in results["paths"]:
-        details = ", ".join(f"{k}={_fmt_detail(v)}" for k, v in r.items()
-                            if k not in ("case", "spawn", "ok", "dtype"))
+        details = ", ".join(
+            f"{k}={_fmt_detail(v)}"
+            for k, v in r.items()
+            if k not in ("case", "spawn", "ok", "dtype")
+        )
         out.append(f"| {r['case']} | {r['spawn']} | {'yes' if r['ok'] else 'NO'} | {details} |")
     out += ["", "## Defaults against the textbook methods", ""] + summary(results)
     return "\n".join(out)
@@ -70,31 +111,42 @@ def _fmt_detail(v):
 
 def summary(results):
     """Worst error per kind for the default and the textbook method, with times (Markdown)."""
-    lines = ["worst err, well-cond.: over the well-conditioned cases (stable decision, "
-             "cond < 1000 eps); worst err, all: over every case with a stable decision; "
-             "err/cond: the worst error in units of max(cond, eps) (<= 1: as good as the "
-             "problem allows). A wrong decision or a NaN counts as error 1.", "",
-             "| kind | method | dtype | worst err, well-cond. | worst err, all | worst err/cond | "
-             "wrong decisions | NaN | per ray (vectorised) | one ray |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "worst err, well-cond.: over the well-conditioned cases (stable decision, "
+        "cond < 1000 eps); worst err, all: over every case with a stable decision; "
+        "err/cond: the worst error in units of max(cond, eps) (<= 1: as good as the "
+        "problem allows). A wrong decision or a NaN counts as error 1.",
+        "",
+        "| kind | method | dtype | worst err, well-cond. | worst err, all | worst err/cond | "
+        "wrong decisions | NaN | per ray (vectorised) | one ray |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for kind in report.KINDS:
         for role in (report.DEFAULTS, report.TEXTBOOK):
             method = role[kind]
             for dtype in ("float64", "float32"):
-                rows = [r for r in results["cases"] if r["kind"] == kind
-                        and r["method"] == method and r["dtype"] == dtype]
+                rows = [
+                    r
+                    for r in results["cases"]
+                    if r["kind"] == kind and r["method"] == method and r["dtype"] == dtype
+                ]
                 stable = [r for r in rows if not r.get("flips")]
                 worst = max((_worst(r) for r in stable if _well_conditioned(r)), default=None)
                 worst_all = max((_worst(r) for r in stable), default=None)
                 ratio = max((_ratio(r) for r in stable), default=None)
                 wrong = sum(not r["decision"] for r in stable)
                 nans = sum(r["nan"] for r in rows)
-                tm = next(t for t in results["timing"] if t["kind"] == kind
-                          and t["method"] == method and t["dtype"] == dtype)
-                lines.append(f"| {kind} | {method} | {dtype} | {fmt_error(worst)} | {fmt_error(worst_all)} | "
-                             f"{_ratio_text(ratio)} | "
-                             f"{wrong}/{len(stable)} | {nans} | {tm['per_ray'] * 1e9:.1f} ns | "
-                             f"{tm['one_ray'] * 1e6:.1f} us |")
+                tm = next(
+                    t
+                    for t in results["timing"]
+                    if t["kind"] == kind and t["method"] == method and t["dtype"] == dtype
+                )
+                lines.append(
+                    f"| {kind} | {method} | {dtype} | {fmt_error(worst)} | {fmt_error(worst_all)} | "
+                    f"{_ratio_text(ratio)} | "
+                    f"{wrong}/{len(stable)} | {nans} | {tm['per_ray'] * 1e9:.1f} ns | "
+                    f"{tm['one_ray'] * 1e6:.1f} us |"
+                )
     return lines
 
 
@@ -144,26 +196,40 @@ def plot(results, path):
         xs = []
         for k, method in enumerate(report.KINDS[kind]):
             for j, (dtype, marker) in enumerate((("float64", "o"), ("float32", "s"))):
-                rows = [r for r in results["cases"] if r["kind"] == kind
-                        and r["method"] == method and r["dtype"] == dtype
-                        and _well_conditioned(r)]
+                rows = [
+                    r
+                    for r in results["cases"]
+                    if r["kind"] == kind
+                    and r["method"] == method
+                    and r["dtype"] == dtype
+                    and _well_conditioned(r)
+                ]
                 err = max((_worst(r) for r in rows), default=np.nan)
-                tm = next(t for t in results["timing"] if t["kind"] == kind
-                          and t["method"] == method and t["dtype"] == dtype)
+                tm = next(
+                    t
+                    for t in results["timing"]
+                    if t["kind"] == kind and t["method"] == method and t["dtype"] == dtype
+                )
                 x, y = tm["per_ray"] * 1e9, max(err, unit[dtype] / 8)
                 xs.append(x)
                 ax.loglog(x, y, marker, color=f"C{k}", markersize=10, markeredgecolor="black")
                 star = " *" if method == report.DEFAULTS[kind] else ""
                 # Labels fan out to the right, one line per method and dtype,
                 # so that points on top of each other stay readable.
-                ax.annotate(f"{method}{star} ({dtype})", (x, y), textcoords="offset points",
-                            xytext=(9, -6 - 11 * (2 * k + j) if y > 1e-3 else 2 + 11 * j),
-                            fontsize=8, color=f"C{k}",
-                            arrowprops={"arrowstyle": "-", "color": "0.7", "lw": 0.5})
+                ax.annotate(
+                    f"{method}{star} ({dtype})",
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(9, -6 - 11 * (2 * k + j) if y > 1e-3 else 2 + 11 * j),
+                    fontsize=8,
+                    color=f"C{k}",
+                    arrowprops={"arrowstyle": "-", "color": "0.7", "lw": 0.5},
+                )
         for dtype, ls in (("float64", "--"), ("float32", ":")):
             ax.axhline(unit[dtype], color="grey", lw=0.8, ls=ls)
-            ax.text(min(xs) / 1.9, unit[dtype] * 2, f"{dtype} rounding unit", fontsize=7,
-                    color="grey")
+            ax.text(
+                min(xs) / 1.9, unit[dtype] * 2, f"{dtype} rounding unit", fontsize=7, color="grey"
+            )
         ax.axhspan(0.5, 3, color="red", alpha=0.08)
         ax.text(min(xs) / 1.9, 1.3, "wrong hit/miss, TIR or NaN", fontsize=7, color="darkred")
         ax.set_xlim(min(xs) / 2, max(xs) * 6)
@@ -172,20 +238,24 @@ def plot(results, path):
         ax.set_xlabel("time per ray, vectorised over many rays (ns)")
         ax.set_ylabel("worst relative error")
         ax.grid(True, which="major", alpha=0.3)
-    handles = [Line2D([], [], marker="o", ls="", color="grey", markeredgecolor="black",
-                      label="float64"),
-               Line2D([], [], marker="s", ls="", color="grey", markeredgecolor="black",
-                      label="float32")]
+    handles = [
+        Line2D([], [], marker="o", ls="", color="grey", markeredgecolor="black", label="float64"),
+        Line2D([], [], marker="s", ls="", color="grey", markeredgecolor="black", label="float32"),
+    ]
     fig.legend(handles=handles, loc="upper right", fontsize=9)
-    fig.suptitle("What robustness costs: worst error on the well-conditioned stiff cases "
-                 "against time per ray\n(lower is more accurate, left is faster; * marks the "
-                 "default method)", fontsize=11)
+    fig.suptitle(
+        "What robustness costs: worst error on the well-conditioned stiff cases "
+        "against time per ray\n(lower is more accurate, left is faster; * marks the "
+        "default method)",
+        fontsize=11,
+    )
     fig.tight_layout(rect=(0, 0, 0.94, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 # === Tables for the notebooks' "where it breaks" sections === #
+
 
 def catalogue_table(kind):
     """Each stiff case of `lesson.numerics.catalogue` of one kind, and every method's error on it.
@@ -227,7 +297,10 @@ def paths_table(names):
         rows.append(f"{case.name}: {case.what}; expected: {case.answer}")
         for spawn in SPAWN:
             r = report.check_path(case, spawn)
-            details = ", ".join(f"{k} = {v:.1e}" if isinstance(v, float) else f"{k} = {v}"
-                                for k, v in r.items() if k not in ("case", "spawn", "dtype", "ok"))
+            details = ", ".join(
+                f"{k} = {v:.1e}" if isinstance(v, float) else f"{k} = {v}"
+                for k, v in r.items()
+                if k not in ("case", "spawn", "dtype", "ok")
+            )
             rows.append(f"  {spawn:<8} {'ok   ' if r['ok'] else 'WRONG'}  {details}")
     return "\n".join(rows)

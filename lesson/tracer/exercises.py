@@ -22,10 +22,18 @@ TRIANGLE = TRIANGLES[0]
 P0, V0 = (1, 0, -2), (1, 1, 5)
 
 # The answer printed under exercise 4: the four hit points and the directions leaving them.
-PUBLISHED_POINTS = ((1.4923, 0.4923, 0.4615), (2.5123, 1.2545, 0.3194),
-                    (3.1136, 1.4635, 1.7377), (4.9030, 2.4066, 1.7942))
-PUBLISHED_DIRECTIONS = ((0.7961, 0.5949, -0.1109), (0.3868, 0.1344, 0.9123),
-                        (0.8843, 0.4661, 0.0279), (0.5698, 0.1123, 0.8140))
+PUBLISHED_POINTS = (
+    (1.4923, 0.4923, 0.4615),
+    (2.5123, 1.2545, 0.3194),
+    (3.1136, 1.4635, 1.7377),
+    (4.9030, 2.4066, 1.7942),
+)
+PUBLISHED_DIRECTIONS = (
+    (0.7961, 0.5949, -0.1109),
+    (0.3868, 0.1344, 0.9123),
+    (0.8843, 0.4661, 0.0279),
+    (0.5698, 0.1123, 0.8140),
+)
 PUBLISHED_TRIANGLES = (1, 2, 1, 2)
 
 # Exercise 5: a unit sphere of glass about the origin, the ray coming in along +x.

@@ -88,8 +88,7 @@ class Path:
         """The events as a text table, numbers to `digits` decimals."""
         # Objects are counted from 1 here, as the exercises count triangles.
         rows = [f"{'#':>3}  {'object':>6}  {'event':<8} {'point p1':<30} direction v1"]
-        for k, (p, v, j, e) in enumerate(zip(self.points, self.directions, self.hits,
-                                             self.events)):
+        for k, (p, v, j, e) in enumerate(zip(self.points, self.directions, self.hits, self.events)):
             rows.append(f"{k + 1:>3}  {j + 1:>6}  {e:<8} {fmt(p, digits):<30} {fmt(v, digits)}")
         return "\n".join(rows)
 
@@ -114,8 +113,14 @@ class Paths:
     def path(self, i):
         """Ray i as a `Path`."""
         k = int(self.count[i])
-        return Path(self.origins[i], self.v0[i], self.points[i, :k], self.directions[i, :k],
-                    self.hits[i, :k], tuple(EVENTS[e] for e in self.events[i, :k]))
+        return Path(
+            self.origins[i],
+            self.v0[i],
+            self.points[i, :k],
+            self.directions[i, :k],
+            self.hits[i, :k],
+            tuple(EVENTS[e] for e in self.events[i, :k]),
+        )
 
 
 class Scene:
@@ -142,7 +147,8 @@ class Scene:
             allowed = KINDS[kind].METHODS if kind in KINDS else ()
             if method not in allowed:
                 raise _validate.InputError(
-                    f"methods[{kind!r}] must be one of {allowed}, got {method!r}")
+                    f"methods[{kind!r}] must be one of {allowed}, got {method!r}"
+                )
         if spawn not in SPAWN:
             raise _validate.InputError(f"spawn must be one of {SPAWN}, got {spawn!r}")
         self.spawn, self.t_min = spawn, _validate.non_negative(t_min, "t_min")
@@ -150,8 +156,10 @@ class Scene:
         for k, obj in enumerate(self.objects):
             key = (obj.kind, methods.get(obj.kind, obj.method))
             keys.setdefault(key, []).append(k)
-        self._groups = [_Group(KINDS[kind], self.objects, index, method)
-                        for (kind, method), index in keys.items()]
+        self._groups = [
+            _Group(KINDS[kind], self.objects, index, method)
+            for (kind, method), index in keys.items()
+        ]
         # Per object: its index within its group; the extra last entry answers
         # for "no object" (-1).
         self._local = np.full(len(self.objects) + 1, -1)
@@ -169,7 +177,8 @@ class Scene:
             # Not one_ray: the message must point to trace_many.
             raise _validate.InputError(
                 f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
-                "use trace_many for arrays of rays")
+                "use trace_many for arrays of rays"
+            )
         return self._paths(p0[None], v0[None], max_bounces).path(0)
 
     def trace_many(self, origins, directions, max_bounces=100):
@@ -178,10 +187,12 @@ class Scene:
         d = _validate.directions(directions, "directions", dtype=o.dtype)
         if o.ndim > 2 or d.ndim > 2:
             raise _validate.InputError(
-                f"origins and directions must have shape (N, 3), got {o.shape} and {d.shape}")
+                f"origins and directions must have shape (N, 3), got {o.shape} and {d.shape}"
+            )
         if o.ndim == 2 and d.ndim == 2 and o.shape != d.shape:
             raise _validate.InputError(
-                f"origins and directions must have the same shape, got {o.shape} and {d.shape}")
+                f"origins and directions must have the same shape, got {o.shape} and {d.shape}"
+            )
         o, d = (np.array(x) for x in np.broadcast_arrays(np.atleast_2d(o), np.atleast_2d(d)))
         return self._paths(o, d, max_bounces)
 
@@ -213,8 +224,15 @@ class Scene:
             t = np.full(len(idx), np.inf, dtype=o.dtype)
             obj = np.full(len(idx), -1)
             for g in self._groups:
-                tg, jg = g.nearest(o, d, self._local[last] if self.spawn == "exclude" else None,
-                                   last, inward, self.t_min if self.spawn == "t_min" else 0, p1)
+                tg, jg = g.nearest(
+                    o,
+                    d,
+                    self._local[last] if self.spawn == "exclude" else None,
+                    last,
+                    inward,
+                    self.t_min if self.spawn == "t_min" else 0,
+                    p1,
+                )
                 closer = tg < t
                 t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
             alive = obj >= 0
@@ -233,8 +251,8 @@ class Scene:
             for g in self._groups:
                 mine = np.isin(obj, g.index) if len(self._groups) > 1 else slice(None)
                 point[mine], n_out[mine] = g.kind.surface(
-                    o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]],
-                    g.method)
+                    o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]], g.method
+                )
             # Reflect off mirrors; refract into and out of glass.
             n = np.where((dot(d, n_out) > 0)[:, None], -n_out, n_out)  # faces the ray
             v1 = reflect_unit(d, n)
@@ -281,14 +299,17 @@ class Scene:
 
 
 def _bounces(max_bounces):
-    if isinstance(max_bounces, bool) or not isinstance(max_bounces, (int, np.integer)) \
-            or max_bounces < 0:
-        raise _validate.InputError(
-            f"max_bounces must be an integer >= 0, got {max_bounces!r}")
+    if (
+        isinstance(max_bounces, bool)
+        or not isinstance(max_bounces, (int, np.integer))
+        or max_bounces < 0
+    ):
+        raise _validate.InputError(f"max_bounces must be an integer >= 0, got {max_bounces!r}")
     return int(max_bounces)
 
 
 # === One group per kind and method: its objects as stacked arrays === #
+
 
 class _Group:
     """The objects of one kind (a class of `lesson.tracer.kinds`) and one method."""
@@ -321,8 +342,9 @@ class _Group:
             rows = np.flatnonzero(self.member[last] & (own >= 0))
             if len(rows):
                 cols = own[rows]
-                t[rows, cols] = self.kind.again(p1[rows], d[rows], arrays, cols, inward[rows],
-                                                self.method)
+                t[rows, cols] = self.kind.again(
+                    p1[rows], d[rows], arrays, cols, inward[rows], self.method
+                )
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 

@@ -38,28 +38,31 @@ What is accepted, and what is refused:
 import json
 import math
 import os
-import re
 import select
 import stat
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from .._validate import InputError
-from .scene import Scene
 from .kinds import KINDS
+from .scene import Scene
 
-MAX_BYTES = 10 * 2**20   # the largest scene file read, in bytes (10 MiB)
-MAX_BOUNCES = 100_000      # the largest max_bounces, in the file or on the command line
-MAX_DIGITS = 400         # an integer longer than this is "too large" (float64 ends at 309)
-FIFO_WAIT = 3.0          # seconds to wait for the first byte from a FIFO
+MAX_BYTES = 10 * 2**20  # the largest scene file read, in bytes (10 MiB)
+MAX_BOUNCES = 100_000  # the largest max_bounces, in the file or on the command line
+MAX_DIGITS = 400  # an integer longer than this is "too large" (float64 ends at 309)
+FIFO_WAIT = 3.0  # seconds to wait for the first byte from a FIFO
 
 # Per kind: its class, its required and its optional fields (see lesson.tracer.kinds).
 FIELDS = {name: (cls, cls.fields, cls.optional) for name, cls in KINDS.items()}
 TOP = {"objects", "ray", "max_bounces", "methods", "spawn", "description"}
-_BOMS = ((b"\x00\x00\xfe\xff", "utf-32-be"), (b"\xff\xfe\x00\x00", "utf-32-le"),
-         (b"\xef\xbb\xbf", "utf-8-sig"), (b"\xfe\xff", "utf-16-be"), (b"\xff\xfe", "utf-16-le"))
+_BOMS = (
+    (b"\x00\x00\xfe\xff", "utf-32-be"),
+    (b"\xff\xfe\x00\x00", "utf-32-le"),
+    (b"\xef\xbb\xbf", "utf-8-sig"),
+    (b"\xfe\xff", "utf-16-be"),
+    (b"\xff\xfe", "utf-16-le"),
+)
 
 
 class SceneFileError(InputError):
@@ -90,6 +93,7 @@ def load_scene(path):
 
 
 # === Bytes: at most MAX_BYTES of them === #
+
 
 def read_bytes(path, name=None):
     """The bytes of `path` ("-": standard input), refusing more than MAX_BYTES."""
@@ -126,8 +130,10 @@ def _read_file(path, name):
             poll = select.poll()
             poll.register(fd, select.POLLIN)
             if not poll.poll(int(FIFO_WAIT * 1000)):
-                raise SceneFileError(f"{name}: cannot read the scene file (a FIFO that nothing "
-                                     f"was written to in {FIFO_WAIT:g} s)")
+                raise SceneFileError(
+                    f"{name}: cannot read the scene file (a FIFO that nothing "
+                    f"was written to in {FIFO_WAIT:g} s)"
+                )
         if getattr(os, "O_NONBLOCK", 0):
             os.set_blocking(fd, True)
         with os.fdopen(fd, "rb", closefd=False) as f:
@@ -145,12 +151,15 @@ def _limited(read, name):
         chunks.append(chunk)
         size += len(chunk)
     if size > MAX_BYTES:
-        raise SceneFileError(f"{name}: larger than {MAX_BYTES // 2**20} MiB, the limit for a "
-                             "scene file (lesson.tracer.scenefile.MAX_BYTES)")
+        raise SceneFileError(
+            f"{name}: larger than {MAX_BYTES // 2**20} MiB, the limit for a "
+            "scene file (lesson.tracer.scenefile.MAX_BYTES)"
+        )
     return b"".join(chunks)
 
 
 # === Text, then strict JSON === #
+
 
 def decode(raw, name="scene"):
     """Scene-file bytes to Python data: text by its byte order mark (UTF-8
@@ -159,21 +168,30 @@ def decode(raw, name="scene"):
     try:
         text = raw.decode(encoding)
     except UnicodeDecodeError as e:
-        raise SceneFileError(f"{name}: not UTF-8 or UTF-16 text (read as {encoding}: byte "
-                             f"0x{raw[e.start]:02x} at offset {e.start} is invalid)") from None
+        raise SceneFileError(
+            f"{name}: not UTF-8 or UTF-16 text (read as {encoding}: byte "
+            f"0x{raw[e.start]:02x} at offset {e.start} is invalid)"
+        ) from None
     if text.startswith("\ufeff"):  # utf-16-le / -be and utf-32 keep the mark
         text = text[1:]
     if not text.strip():
         raise SceneFileError(f"{name}: the file is empty")
     if "\x00" in text and encoding == "utf-8":
-        raise SceneFileError(f"{name}: not UTF-8 or UTF-16 text (it holds NUL bytes; "
-                             "UTF-16 needs a byte order mark)")
+        raise SceneFileError(
+            f"{name}: not UTF-8 or UTF-16 text (it holds NUL bytes; UTF-16 needs a byte order mark)"
+        )
     try:
-        return json.loads(text, parse_constant=_constant, parse_int=_int, parse_float=_float,
-                          object_pairs_hook=_object_pairs)
+        return json.loads(
+            text,
+            parse_constant=_constant,
+            parse_int=_int,
+            parse_float=_float,
+            object_pairs_hook=_object_pairs,
+        )
     except json.JSONDecodeError as e:
-        raise SceneFileError(f"{name}: not valid JSON ({e.msg} at line {e.lineno} "
-                             f"column {e.colno})") from None
+        raise SceneFileError(
+            f"{name}: not valid JSON ({e.msg} at line {e.lineno} column {e.colno})"
+        ) from None
     except _Refused as e:
         raise SceneFileError(f"{name}: not valid JSON for a scene ({e})") from None
     except RecursionError:
@@ -220,17 +238,17 @@ def _object_pairs(pairs):
 
 # === Values: type checks before anything reaches the library === #
 
+
 def _short(value, limit=60):
     """repr(value), cut to `limit` characters (and safe on deep nesting)."""
     try:
         text = repr(value)
     except (RecursionError, ValueError):
         text = f"a deeply nested {type(value).__name__}"
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-_KIND = {bool: "a boolean", str: "a string", list: "a list", dict: "an object",
-         type(None): "null"}
+_KIND = {bool: "a boolean", str: "a string", list: "a list", dict: "an object", type(None): "null"}
 
 
 def _what(value):
@@ -252,14 +270,16 @@ def number(value, where):
         raise SceneFileError(f"{where} is too large: {value} (not finite as a float64)")
     if isinstance(value, _NotFinite):
         raise SceneFileError(f"{where} must be a finite number, got {_what(value)}")
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                     np.floating)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
         raise SceneFileError(f"{where} must be a number, got {_what(value)}")
     try:
         x = float(value)
     except OverflowError:
-        raise SceneFileError(f"{where} is too large: {_short(value)} "
-                             "(not finite as a float64)") from None
+        raise SceneFileError(
+            f"{where} is too large: {_short(value)} (not finite as a float64)"
+        ) from None
     if not math.isfinite(x):
         raise SceneFileError(f"{where} must be finite, got {x!r}")
     return x
@@ -269,52 +289,59 @@ def vector(value, where):
     """[x, y, z]: a list of exactly three numbers, as floats."""
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         shape = f"a list of {len(value)}" if isinstance(value, (list, tuple)) else _what(value)
-        raise SceneFileError(f"{where} must be a list of three numbers [x, y, z] (shape (3,)), "
-                             f"got {shape}")
+        raise SceneFileError(
+            f"{where} must be a list of three numbers [x, y, z] (shape (3,)), got {shape}"
+        )
     return [number(x, f"{where}[{k}]") for k, x in enumerate(value)]
 
 
 def integer(value, where, low, high):
     """An integer (not a bool, not 10.0) from low to high."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise SceneFileError(f"{where} must be an integer from {low} to {high}, "
-                             f"got {_what(value)}")
+        raise SceneFileError(f"{where} must be an integer from {low} to {high}, got {_what(value)}")
     if not low <= value <= high:
-        raise SceneFileError(f"{where} must be an integer from {low} to {high}, "
-                             f"got {_short(value)}")
+        raise SceneFileError(
+            f"{where} must be an integer from {low} to {high}, got {_short(value)}"
+        )
     return int(value)
 
 
 def string(value, where, allowed=None):
     if not isinstance(value, str) or isinstance(value, (_NotFinite, _TooLarge)):
-        raise SceneFileError(f"{where} must be a string"
-                             + (f", one of {list(allowed)}" if allowed else "")
-                             + f", got {_what(value)}")
+        raise SceneFileError(
+            f"{where} must be a string"
+            + (f", one of {list(allowed)}" if allowed else "")
+            + f", got {_what(value)}"
+        )
     return value
 
 
 def parse_scene(data, name="scene"):
     """Build (scene, p0, v0, max_bounces) from the decoded JSON `data`."""
     if not isinstance(data, dict):
-        raise SceneFileError(f"{name}: the top level must be an object with 'objects' and 'ray', "
-                             f"got {_what(data)}")
+        raise SceneFileError(
+            f"{name}: the top level must be an object with 'objects' and 'ray', got {_what(data)}"
+        )
     unknown = set(data) - TOP
     if unknown:
-        raise SceneFileError(f"{name}: unknown field(s) {_short(sorted(unknown), 200)}; "
-                             f"allowed: {sorted(TOP)}")
+        raise SceneFileError(
+            f"{name}: unknown field(s) {_short(sorted(unknown), 200)}; allowed: {sorted(TOP)}"
+        )
     for key in ("objects", "ray"):
         if key not in data:
             raise SceneFileError(f"{name}: missing field '{key}'")
     if "description" in data:
         string(data["description"], f"{name}: 'description'")
     if not isinstance(data["objects"], list) or not data["objects"]:
-        raise SceneFileError(f"{name}: 'objects' must be a non-empty list, "
-                             f"got {_what(data['objects'])}")
+        raise SceneFileError(
+            f"{name}: 'objects' must be a non-empty list, got {_what(data['objects'])}"
+        )
     objects = [_object(item, f"{name}: objects[{k}]") for k, item in enumerate(data["objects"])]
     ray = data["ray"]
     if not isinstance(ray, dict) or set(ray) != {"p0", "v0"}:
-        raise SceneFileError(f"{name}: 'ray' must be an object with exactly 'p0' and 'v0', "
-                             f"got {_what(ray)}")
+        raise SceneFileError(
+            f"{name}: 'ray' must be an object with exactly 'p0' and 'v0', got {_what(ray)}"
+        )
     p0 = vector(ray["p0"], f"{name}: ray.p0")
     v0 = vector(ray["v0"], f"{name}: ray.v0")
     if not any(v0):
@@ -322,12 +349,15 @@ def parse_scene(data, name="scene"):
     methods = data.get("methods")
     if methods is not None:
         if not isinstance(methods, dict):
-            raise SceneFileError(f"{name}: 'methods' must be an object such as "
-                                 f"{{\"sphere\": \"robust\"}}, got {_what(methods)}")
+            raise SceneFileError(
+                f"{name}: 'methods' must be an object such as "
+                f'{{"sphere": "robust"}}, got {_what(methods)}'
+            )
         for kind, method in methods.items():
             if kind not in FIELDS:
-                raise SceneFileError(f"{name}: methods: unknown kind {_short(kind)}; "
-                                     f"the kinds are {sorted(FIELDS)}")
+                raise SceneFileError(
+                    f"{name}: methods: unknown kind {_short(kind)}; the kinds are {sorted(FIELDS)}"
+                )
             string(method, f"{name}: methods[{kind!r}]")
     spawn = string(data.get("spawn", "exclude"), f"{name}: 'spawn'")
     max_bounces = integer(data.get("max_bounces", 100), f"{name}: 'max_bounces'", 0, MAX_BOUNCES)
@@ -340,8 +370,9 @@ def parse_scene(data, name="scene"):
 
 def _object(item, where):
     if not isinstance(item, dict):
-        raise SceneFileError(f"{where} must be an object with 'type' one of {sorted(FIELDS)}, "
-                             f"got {_what(item)}")
+        raise SceneFileError(
+            f"{where} must be an object with 'type' one of {sorted(FIELDS)}, got {_what(item)}"
+        )
     kind = item.get("type")
     if not isinstance(kind, str) or kind not in FIELDS:
         got = "no 'type'" if "type" not in item else f"type {_what(kind)}"
@@ -355,7 +386,8 @@ def _object(item, where):
             f"{where} ({kind}) needs fields {list(required)}"
             + (f", may have {list(optional)}" if optional else "")
             + (f"; missing {missing}" if missing else "")
-            + (f"; unknown {_short(sorted(extra), 200)}" if extra else ""))
+            + (f"; unknown {_short(sorted(extra), 200)}" if extra else "")
+        )
     args = {}
     for key in sorted(given):
         value = item[key]

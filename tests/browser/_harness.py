@@ -18,7 +18,6 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "tests" / "artifacts" / "browser"
 # One build folder per pytest process: two runs on one checkout (CI and a
@@ -130,8 +129,14 @@ class Server:
         self.name, self.base = name, f"http://127.0.0.1:{port}"
         self.log_path = BUILD / f"{name}.log"
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen([sys.executable, *options(port, self.token)], cwd=cwd, env=_env(),
-                                     stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            [sys.executable, *options(port, self.token)],
+            cwd=cwd,
+            env=_env(),
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+        )
         self._wait_ready(ready_path)
 
     def url(self, path, **query):
@@ -140,8 +145,9 @@ class Server:
 
     def request(self, path, method="GET", timeout=10):
         """An authenticated HTTP request to the server; returns (status, body)."""
-        req = urllib.request.Request(self.base + path, method=method,
-                                     headers={"Authorization": f"token {self.token}"})
+        req = urllib.request.Request(
+            self.base + path, method=method, headers={"Authorization": f"token {self.token}"}
+        )
         with urllib.request.urlopen(req, timeout=timeout) as resp:
             return resp.status, resp.read()
 
@@ -153,7 +159,9 @@ class Server:
         deadline = time.monotonic() + START_S
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"{self.name} exited with {self.proc.returncode}:\n{self.log_tail()}")
+                raise RuntimeError(
+                    f"{self.name} exited with {self.proc.returncode}:\n{self.log_tail()}"
+                )
             try:
                 if self.request(path, timeout=2)[0] == 200:
                     return
@@ -194,7 +202,8 @@ def _env():
     notes = BUILD / "lab-settings" / "@jupyterlab" / "apputils-extension"
     notes.mkdir(parents=True, exist_ok=True)
     (notes / "notification.jupyterlab-settings").write_text(
-        json.dumps({"fetchNews": "false", "checkForUpdates": False}))
+        json.dumps({"fetchNews": "false", "checkForUpdates": False})
+    )
     return env
 
 
@@ -222,7 +231,9 @@ def wait_until(what, predicate, timeout_s, interval_s=0.1):
         if result:
             return result
         if time.monotonic() > deadline:
-            raise AssertionError(f"gave up after {timeout_s} s waiting for {what() if callable(what) else what}")
+            raise AssertionError(
+                f"gave up after {timeout_s} s waiting for {what() if callable(what) else what}"
+            )
         time.sleep(interval_s)
 
 
@@ -245,13 +256,17 @@ class Panel:
         self.images = scope.locator(".widget-output img")
 
     def slider(self, description):
-        label = self.page.locator(".widget-label", has_text=re.compile(rf"^\s*{re.escape(description)}\s*$"))
+        label = self.page.locator(
+            ".widget-label", has_text=re.compile(rf"^\s*{re.escape(description)}\s*$")
+        )
         slider = self.scope.locator(".widget-slider").filter(has=label)
         assert slider.count() == 1, f"expected one slider {description!r}, found {slider.count()}"
         return slider
 
     def descriptions(self):
-        return [s.strip() for s in self.scope.locator(".widget-slider .widget-label").all_inner_texts()]
+        return [
+            s.strip() for s in self.scope.locator(".widget-slider .widget-label").all_inner_texts()
+        ]
 
     def shown_value(self, description):
         """The number in the slider's readout box, as text (what the student reads)."""
@@ -297,8 +312,11 @@ class Panel:
         """Wait until the readout says `expected_text` and the picture differs from old_picture
         and has stopped changing (the last callback has drawn)."""
         expected = "\n".join(readout_lines(expected_text))
-        wait_until(lambda: f"the readout to read\n{expected}\nit reads\n{self.text()}",
-                   lambda: self.text() == expected, timeout_s)
+        wait_until(
+            lambda: f"the readout to read\n{expected}\nit reads\n{self.text()}",
+            lambda: self.text() == expected,
+            timeout_s,
+        )
         wait_until("the picture to be redrawn", lambda: self.picture() != old_picture, timeout_s)
         settled = [self.picture(), time.monotonic()]
 
@@ -315,20 +333,26 @@ class Panel:
 def open_lab(page, lab, path, timeout_s=45):
     """Open `path` in JupyterLab, wait for an idle kernel, clear and run all cells; returns its Panel."""
     page.goto(lab.url(f"lab/tree/{path}", reset=""), wait_until="domcontentloaded")
-    current = """() => { const app = window.jupyterapp; if (!app) return null;
-        const w = app.shell.currentWidget;
-        return w && w.context && w.context.path === %s && w.sessionContext ? w : null; }""" % json.dumps(path)
+    current = (
+        "() => { const app = window.jupyterapp; if (!app) return null;\n"
+        "        const w = app.shell.currentWidget;\n"
+        f"        return w && w.context && w.context.path === {json.dumps(path)} "
+        "&& w.sessionContext ? w : null; }"
+    )
     # The toolbar can say idle before a kernel exists: ask the session itself.
-    page.wait_for_function(f"""() => {{ const w = ({current})(); if (!w || !w.context.isReady) return false;
+    page.wait_for_function(
+        f"""() => {{ const w = ({current})(); if (!w || !w.context.isReady) return false;
         const k = w.sessionContext.session && w.sessionContext.session.kernel;
         return !!k && k.connectionStatus === 'connected' && k.status === 'idle'; }}""",
-                           timeout=timeout_s * 1000)
+        timeout=timeout_s * 1000,
+    )
     # Clearing resets the stored execution counts, so that "every code cell has a count"
     # below means this run executed it. The run is started, not awaited (evaluate has no timeout).
-    page.evaluate(f"""() => {{ const app = window.jupyterapp; app.shell.collapseLeft();
+    page.evaluate("""() => { const app = window.jupyterapp; app.shell.collapseLeft();
         app.commands.execute('notebook:clear-all-cell-outputs').then(
-            () => app.commands.execute('notebook:run-all-cells')); return true; }}""")
-    done = page.wait_for_function(f"""() => {{ const w = ({current})(); if (!w) return false;
+            () => app.commands.execute('notebook:run-all-cells')); return true; }""")
+    done = page.wait_for_function(
+        f"""() => {{ const w = ({current})(); if (!w) return false;
         const cells = w.content.widgets.filter(c => c.model.type === 'code');
         const failed = cells.find(c => {{
             const tags = c.model.getMetadata('tags') || [];
@@ -340,7 +364,8 @@ def open_lab(page, lab, path, timeout_s=45):
             return 'error in cell ' + (cells.indexOf(failed) + 1) + ': ' + o.ename + ': ' + o.evalue; }}
         const k = w.sessionContext.session.kernel;
         return cells.every(c => c.model.executionCount !== null) && k.status === 'idle' ? 'ok' : false; }}""",
-                                  timeout=timeout_s * 1000).json_value()
+        timeout=timeout_s * 1000,
+    ).json_value()
     assert done == "ok", f"{path} in JupyterLab: {done}"
     # Scroll to the first cell that shows a widget, as a student would: JupyterLab
     # skips rendering cells out of view (its windowing), so their text reads empty.
@@ -379,7 +404,7 @@ def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50):
         last_text, stalled = None, None
         panel = Panel(page, page.locator("body"))
 
-        def note(what):
+        def note(what, attempt=attempt, start=start):
             line = f"{path}: {what} (attempt {attempt}, {time.monotonic() - start:.0f} s after loading)"
             stalls.append(line)
             STALLS.append(line)
@@ -397,18 +422,24 @@ def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50):
             now = time.monotonic()
             if text != last_text:
                 if stalled:
-                    note(f"Voila stalled on '{stalled}' and went on by itself after "
-                         f"{now - last_change:.0f} s")
+                    note(
+                        f"Voila stalled on '{stalled}' and went on by itself after "
+                        f"{now - last_change:.0f} s"
+                    )
                     stalled = None
                 last_text, last_change = text, now
             if not stalled and text.startswith("Executing") and now - last_change > stall_s:
                 stalled = text
             if stalled and now - last_change > VOILA_TIMEOUT + 5:
-                note(f"Voila stalled on '{stalled}' for {now - last_change:.0f} s, past its timeout")
+                note(
+                    f"Voila stalled on '{stalled}' for {now - last_change:.0f} s, past its timeout"
+                )
                 break
             if now - start > timeout_s and not stalled:
-                raise AssertionError(f"{path} in Voila: no panel after {timeout_s} s; page shows "
-                                     f"{text or page.locator('body').inner_text()[:500]!r}")
+                raise AssertionError(
+                    f"{path} in Voila: no panel after {timeout_s} s; page shows "
+                    f"{text or page.locator('body').inner_text()[:500]!r}"
+                )
             time.sleep(0.1)
     raise Stall(f"{path} in Voila did not finish twice:\n" + "\n".join(stalls))
 
@@ -440,12 +471,12 @@ def shown_number(shown):
 def _shown_close(shown, value):
     """Whether the text `shown` in a slider's box is `value` rounded to the digits it shows."""
     digits = len(shown.split(".")[1]) if "." in shown else 0
-    return abs(shown_number(shown) - value) <= 0.5 * 10.0 ** -digits + 1e-9
+    return abs(shown_number(shown) - value) <= 0.5 * 10.0**-digits + 1e-9
 
 
 def _resolution(shown):
     digits = len(shown.split(".")[1]) if "." in shown else 0
-    return 10.0 ** -digits
+    return 10.0**-digits
 
 
 def run_panel(panel, sliders, readout, keyboard, drag, shot, timeout_s=ACTION_S):
@@ -459,13 +490,15 @@ def run_panel(panel, sliders, readout, keyboard, drag, shot, timeout_s=ACTION_S)
     """
     values = {s.keyword: s.default for s in sliders}
     by_name = {s.description: s for s in sliders}
-    assert sorted(panel.descriptions()) == sorted(by_name), \
+    assert sorted(panel.descriptions()) == sorted(by_name), (
         f"the panel's sliders are {panel.descriptions()}, the course documents {sorted(by_name)}"
+    )
     for s in sliders:
         shown = panel.shown_value(s.description)
         assert _shown_close(shown, s.default), f"{s} shows {shown}, documented default {s.default}"
-        assert _resolution(shown) <= s.step + 1e-12, \
+        assert _resolution(shown) <= s.step + 1e-12, (
             f"{s} shows {shown}: fewer digits than its step {s.step}, so its value cannot be read"
+        )
     first = readout(**values)
     assert panel.text() == "\n".join(readout_lines(first)), "the readout at the defaults"
     shot("loaded")
@@ -477,8 +510,11 @@ def run_panel(panel, sliders, readout, keyboard, drag, shot, timeout_s=ACTION_S)
     target = min(max(s.default + sign * times * s.step, s.lo), s.hi)
     before = (panel.text(), panel.picture())
     panel.press(description, key, times)
-    wait_until(f"{s} to show {target}", lambda: _shown_close(panel.shown_value(description), target),
-               timeout_s)
+    wait_until(
+        f"{s} to show {target}",
+        lambda: _shown_close(panel.shown_value(description), target),
+        timeout_s,
+    )
     values[s.keyword] = target
     expected = readout(**values)
     panel.wait_redrawn(before[1], expected, timeout_s)
@@ -492,15 +528,20 @@ def run_panel(panel, sliders, readout, keyboard, drag, shot, timeout_s=ACTION_S)
     before = (panel.text(), panel.picture())
     panel.drag(description, fraction)
     # The box shows the value the handle was dropped at; the kernel got the same value.
-    shown = wait_until(f"{s} to leave {values[s.keyword]}",
-                       lambda: (v := panel.shown_value(description)) and
-                       not _shown_close(v, values[s.keyword]) and v, timeout_s)
+    shown = wait_until(
+        f"{s} to leave {values[s.keyword]}",
+        lambda: (
+            (v := panel.shown_value(description)) and not _shown_close(v, values[s.keyword]) and v
+        ),
+        timeout_s,
+    )
     time.sleep(0.3)  # the last mouse move may still be on its way
     shown = panel.shown_value(description)
     dropped = s.snap(shown_number(shown))
     assert _shown_close(shown, dropped), f"{s} shows {shown}, not a value on its steps"
-    assert abs(dropped - aim) <= 0.05 * (s.hi - s.lo) + s.step, \
+    assert abs(dropped - aim) <= 0.05 * (s.hi - s.lo) + s.step, (
         f"dragged {s} to {fraction:.0%} of its track ({aim}), it shows {shown}"
+    )
     values[s.keyword] = dropped
     expected = readout(**values)
     panel.wait_redrawn(before[1], expected, timeout_s)

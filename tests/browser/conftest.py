@@ -27,9 +27,20 @@ import urllib.error
 from pathlib import Path
 
 import pytest
-
-from _harness import (ACTION_S, ARTIFACTS, BUILD, BUILDS, CHROMIUM_ARGS, NAVIGATION_S, NOTEBOOK_DIRS,
-                      ROOT, STALLS, Server, _alive, _is_loopback)
+from _harness import (
+    ACTION_S,
+    ARTIFACTS,
+    BUILD,
+    BUILDS,
+    CHROMIUM_ARGS,
+    NAVIGATION_S,
+    NOTEBOOK_DIRS,
+    ROOT,
+    STALLS,
+    Server,
+    _alive,
+    _is_loopback,
+)
 
 HERE = Path(__file__).resolve().parent
 
@@ -110,8 +121,11 @@ def build():
     work.mkdir(parents=True)
     for name in NOTEBOOK_DIRS:
         if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, work / name,
-                            ignore=shutil.ignore_patterns(".ipynb_checkpoints", "__pycache__"))
+            shutil.copytree(
+                ROOT / name,
+                work / name,
+                ignore=shutil.ignore_patterns(".ipynb_checkpoints", "__pycache__"),
+            )
     shutil.copytree(ROOT / "lesson" / "examples", work / "examples")
     # Voila reads voila.json from its working directory: the course's own settings.
     if (ROOT / "voila.json").exists():
@@ -123,11 +137,24 @@ def build():
 @pytest.fixture(scope="session")
 def lab(build):
     """A JupyterLab server on the copy of the notebooks."""
-    server = Server("jupyterlab", lambda port, token: [
-        "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}",
-        "--ServerApp.port_retries=0", f"--IdentityProvider.token={token}", "--ServerApp.allow_root=True",
-        f"--ServerApp.root_dir={build / 'work'}", "--LabApp.expose_app_in_browser=True",
-        "--LabApp.news_url="], build / "work", "/api/status")
+    server = Server(
+        "jupyterlab",
+        lambda port, token: [
+            "-m",
+            "jupyterlab",
+            "--no-browser",
+            "--ip=127.0.0.1",
+            f"--port={port}",
+            "--ServerApp.port_retries=0",
+            f"--IdentityProvider.token={token}",
+            "--ServerApp.allow_root=True",
+            f"--ServerApp.root_dir={build / 'work'}",
+            "--LabApp.expose_app_in_browser=True",
+            "--LabApp.news_url=",
+        ],
+        build / "work",
+        "/api/status",
+    )
     yield server
     server.stop()
 
@@ -135,9 +162,21 @@ def lab(build):
 @pytest.fixture(scope="session")
 def voila(build):
     """A Voila server on the copy of the notebooks, run there so that it reads the course's voila.json."""
-    server = Server("voila", lambda port, token: [
-        "-m", "voila", "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1", "--Voila.port_retries=0",
-        f"--Voila.token={token}", str(build / "work")], build / "work", "/")
+    server = Server(
+        "voila",
+        lambda port, token: [
+            "-m",
+            "voila",
+            "--no-browser",
+            f"--port={port}",
+            "--Voila.ip=127.0.0.1",
+            "--Voila.port_retries=0",
+            f"--Voila.token={token}",
+            str(build / "work"),
+        ],
+        build / "work",
+        "/",
+    )
     yield server
     server.stop()
 
@@ -151,8 +190,11 @@ def browser(build):
 
     # Playwright's driver makes the fresh profile under its TMPDIR, and Chromium
     # keeps crash reports under XDG_CONFIG_HOME: both go under BUILD.
-    private = {"TMPDIR": BUILD / "tmp", "XDG_CONFIG_HOME": BUILD / "xdg-config",
-               "XDG_CACHE_HOME": BUILD / "xdg-cache"}
+    private = {
+        "TMPDIR": BUILD / "tmp",
+        "XDG_CONFIG_HOME": BUILD / "xdg-config",
+        "XDG_CACHE_HOME": BUILD / "xdg-cache",
+    }
     saved = {var: os.environ.get(var) for var in private}
     for var, folder in private.items():
         folder.mkdir(parents=True, exist_ok=True)
@@ -167,8 +209,13 @@ def browser(build):
                 os.environ[var] = value
     env = dict(os.environ, **{var: str(folder) for var, folder in private.items()})
     try:
-        chromium = pw.chromium.launch(executable_path=shutil.which("chromium"), headless=True,
-                                      args=CHROMIUM_ARGS, env=env, timeout=NAVIGATION_S * 1000)
+        chromium = pw.chromium.launch(
+            executable_path=shutil.which("chromium"),
+            headless=True,
+            args=CHROMIUM_ARGS,
+            env=env,
+            timeout=NAVIGATION_S * 1000,
+        )
         yield chromium
         chromium.close()
     finally:

@@ -14,7 +14,6 @@ instructor to hand them out.
 """
 
 import pytest
-
 from _harness import ROOT, Slider, open_lab, open_voila, run_panel, shown_number, wait_until
 
 # notebook, panel, (slider moved by keys, key, presses), (slider dragged, to this fraction of its track)
@@ -32,8 +31,10 @@ def _spec(panel):
     from lesson.course.widgets import PANELS
 
     specs, readout, _ = PANELS[panel]
-    sliders = [Slider(description, keyword, default, lo, hi, step)
-               for keyword, description, _, default, lo, hi, step in specs]
+    sliders = [
+        Slider(description, keyword, default, lo, hi, step)
+        for keyword, description, _, default, lo, hi, step in specs
+    ]
     return sliders, readout
 
 
@@ -53,9 +54,14 @@ def _search(panel, values, timeout_s=30):
     before = panel.picture()
     panel.scope.locator(".widget-button", has_text="search").click()
     expected = spheres_readout(x, y, values["max_bounces"])
-    wait_until(f"the aim sliders to show {x:.4f}, {y:.4f}",
-               lambda: (shown_number(panel.shown_value("v0 x")), shown_number(panel.shown_value("v0 y")))
-               == (x, y), timeout_s)
+    wait_until(
+        f"the aim sliders to show {x:.4f}, {y:.4f}",
+        lambda: (
+            (shown_number(panel.shown_value("v0 x")), shown_number(panel.shown_value("v0 y")))
+            == (x, y)
+        ),
+        timeout_s,
+    )
     panel.wait_redrawn(before, expected, timeout_s)
 
 

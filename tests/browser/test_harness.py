@@ -12,7 +12,6 @@ import json
 import time
 
 import pytest
-
 from _harness import VOILA_TIMEOUT, Slider, open_lab, open_voila, run_panel
 
 PANEL_CODE = [
@@ -51,7 +50,10 @@ redraw()
 display(widgets.VBox([*sliders.values(), picture, readout]))""",
 ]
 
-SLIDERS = [Slider("p0 z", "p0_z", 2.0, 0.5, 4.0, 0.1), Slider("angle", "angle", 45.0, -80.0, 80.0, 1.0)]
+SLIDERS = [
+    Slider("p0 z", "p0_z", 2.0, 0.5, 4.0, 0.1),
+    Slider("angle", "angle", 45.0, -80.0, 80.0, 1.0),
+]
 
 
 def _readout(**values):
@@ -68,13 +70,19 @@ def generated(build):
     folder.mkdir(exist_ok=True)
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(code) for code in PANEL_CODE]
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.metadata["kernelspec"] = {
+        "name": "python3",
+        "display_name": "Python 3",
+        "language": "python",
+    }
     nbformat.write(nb, folder / "panel.ipynb")
     timeout = VOILA_TIMEOUT
     stuck = nbformat.v4.new_notebook()
-    stuck.cells = [nbformat.v4.new_code_cell("print('before')"),
-                   nbformat.v4.new_code_cell(f"import time\ntime.sleep({timeout + 30})"),
-                   nbformat.v4.new_code_cell("print('after')")]
+    stuck.cells = [
+        nbformat.v4.new_code_cell("print('before')"),
+        nbformat.v4.new_code_cell(f"import time\ntime.sleep({timeout + 30})"),
+        nbformat.v4.new_code_cell("print('after')"),
+    ]
     stuck.metadata["kernelspec"] = nb.metadata["kernelspec"]
     nbformat.write(stuck, folder / "stuck.ipynb")
     return "generated", timeout
@@ -96,7 +104,9 @@ def test_voila_gives_up_on_a_stuck_cell(page, voila, voila_kernels, generated, s
     start = time.monotonic()
     page.goto(voila.url(f"voila/render/{folder}/stuck.ipynb"), wait_until="commit")
     page.locator("#jupyter-config-data").wait_for(state="attached")
-    voila_kernels.append(json.loads(page.locator("#jupyter-config-data").text_content())["kernelId"])
+    voila_kernels.append(
+        json.loads(page.locator("#jupyter-config-data").text_content())["kernelId"]
+    )
     message = page.get_by_text("was stopped. Reload the page")
     message.wait_for(timeout=(timeout + 15) * 1000)
     took = time.monotonic() - start

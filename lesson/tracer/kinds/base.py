@@ -49,8 +49,7 @@ class Surface:
 
     def _method(self, method):
         if method not in self.METHODS:
-            raise _validate.InputError(
-                f"method must be one of {self.METHODS}, got {method!r}")
+            raise _validate.InputError(f"method must be one of {self.METHODS}, got {method!r}")
         return method
 
     # === The tracer === #

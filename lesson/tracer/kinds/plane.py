@@ -107,8 +107,8 @@ def draw_plane(ax, point, normal, half=2.5, color="0.6"):
     e1 = np.cross(normal, helper)
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(normal, e1)
-    corners = np.array([point + half * (a * e1 + b * e2)
-                        for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-    ax.add_collection3d(Poly3DCollection([corners], facecolor=color, alpha=0.35,
-                                         edgecolor="0.4"))
+    corners = np.array(
+        [point + half * (a * e1 + b * e2) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    )
+    ax.add_collection3d(Poly3DCollection([corners], facecolor=color, alpha=0.35, edgecolor="0.4"))
     return corners

@@ -68,8 +68,9 @@ class Sphere(Surface):
 
     @staticmethod
     def case_t(x, method):
-        return sphere.first_root(*sphere.sphere_roots(x["p0"], x["v0"], x["center"], x["r"],
-                                                      method))
+        return sphere.first_root(
+            *sphere.sphere_roots(x["p0"], x["v0"], x["center"], x["r"], method)
+        )
 
     @staticmethod
     def case_surface(x, t, method):
@@ -77,10 +78,10 @@ class Sphere(Surface):
 
     @staticmethod
     def case_kernel(x, method):
-        t = sphere.first_root(*sphere.sphere_roots(x["p0"], x["v0"], x["center"], x["r"],
-                                                   method))
-        return sphere.sphere_surface(x["p0"], x["v0"], np.where(np.isfinite(t), t, 0),
-                                     x["center"], x["r"], method)
+        t = sphere.first_root(*sphere.sphere_roots(x["p0"], x["v0"], x["center"], x["r"], method))
+        return sphere.sphere_surface(
+            x["p0"], x["v0"], np.where(np.isfinite(t), t, 0), x["center"], x["r"], method
+        )
 
     @staticmethod
     def exact_case(p0, v0, center, r):
@@ -150,8 +151,9 @@ class Sphere(Surface):
 
     def draw(self, ax, color, label=None):
         glass = self.glass is not None
-        return draw_sphere(ax, self.center, self.r, "tab:green" if glass else color,
-                           0.15 if glass else 0.3)
+        return draw_sphere(
+            ax, self.center, self.r, "tab:green" if glass else color, 0.15 if glass else 0.3
+        )
 
     def contains(self, points):
         return np.linalg.norm(points - self.center, axis=1) < self.r

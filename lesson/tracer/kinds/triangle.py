@@ -25,7 +25,8 @@ class Triangle(Surface):
     def __init__(self, q1, q2, q3, method="watertight"):
         self.q1, self.q2, self.q3 = (
             _validate.one_vector(q, name, dtype=np.float64)
-            for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3")))
+            for q, name in ((q1, "q1"), (q2, "q2"), (q3, "q3"))
+        )
         self.normal = triangle.triangle_normal(self.q1, self.q2, self.q3)
         self.method = self._method(method)
 
