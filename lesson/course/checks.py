@@ -82,74 +82,36 @@ def plane_cases():
     """Rays and planes through the origin (v0 and n of unit length), with lesson's answers."""
     from ..plane import intersect_plane
 
+    # fmt: off
     raw = [
-        (
-            "ordinary",
-            (0, 0, 2),
-            (1, 0, -1),
-            (0, 0, 1),
-            "solve (p0 + t v0) . n = 0 for t, then p1 = p0 + t v0 and v1 = v0 - 2 (v0 . n) n.",
-            False,
-        ),
-        (
-            "oblique plane",
-            (1, 2, 3),
-            (-1, -1, -2),
-            (1, 1, 1),
-            "all three components matter: use dot products, not only the z coordinate.",
-            False,
-        ),
-        (
-            "ray pointing away",
-            (0, 0, 2),
-            (1, 0, 1),
-            (0, 0, 1),
-            "the ray is p0 + t v0 for t > 0 only: a negative t is behind the start, a miss.",
-            False,
-        ),
-        (
-            "ray from the back side",
-            (0, 0, -2),
-            (1, 0, 1),
-            (0, 0, 1),
-            "n may point away from the ray: the same formulas work, nothing to flip for v1.",
-            False,
-        ),
-        (
-            "parallel ray",
-            (0, 0, 1),
-            (1, 0, 0),
-            (0, 0, 1),
-            "v0 . n = 0: the ray never meets the plane. Test for it instead of dividing by 0.",
-            False,
-        ),
-        (
-            "parallel ray in the plane",
-            (1, 0, 0),
-            (0, 1, 0),
-            (0, 0, 1),
-            "v0 . n = 0 and p0 . n = 0 gives 0 / 0: a ray lying in the plane has nothing to "
-            "reflect from, a miss.",
-            True,
-        ),
-        (
-            "starting on the plane",
-            (0, 0, 0),
-            (1, 0, 1),
-            (0, 0, 1),
-            "t = 0 is the start of the ray, not a hit: only t > 0 counts.",
-            True,
-        ),
-        (
-            "small v0 . n (the footnote)",
-            (0, 0, 1),
-            (1, 0, -1e-4),
-            (0, 0, 1),
-            "v0 . n is small but not zero: the ray does meet the plane, far away (t = 1 / 1e-4). "
-            "Only v0 . n = 0 exactly means parallel.",
-            True,
-        ),
+        ("ordinary", (0, 0, 2), (1, 0, -1), (0, 0, 1),
+             "solve (p0 + t v0) . n = 0 for t, then p1 = p0 + t v0 and v1 = v0 - 2 (v0 . n) n.",
+             False),
+        ("oblique plane", (1, 2, 3), (-1, -1, -2), (1, 1, 1),
+             "all three components matter: use dot products, not only the z coordinate.",
+             False),
+        ("ray pointing away", (0, 0, 2), (1, 0, 1), (0, 0, 1),
+             "the ray is p0 + t v0 for t > 0 only: a negative t is behind the start, a miss.",
+             False),
+        ("ray from the back side", (0, 0, -2), (1, 0, 1), (0, 0, 1),
+             "n may point away from the ray: the same formulas work, nothing to flip for v1.",
+             False),
+        ("parallel ray", (0, 0, 1), (1, 0, 0), (0, 0, 1),
+             "v0 . n = 0: the ray never meets the plane. Test for it instead of dividing by 0.",
+             False),
+        ("parallel ray in the plane", (1, 0, 0), (0, 1, 0), (0, 0, 1),
+             "v0 . n = 0 and p0 . n = 0 gives 0 / 0: a ray lying in the plane has nothing to "
+             "reflect from, a miss.",
+             True),
+        ("starting on the plane", (0, 0, 0), (1, 0, 1), (0, 0, 1),
+             "t = 0 is the start of the ray, not a hit: only t > 0 counts.",
+             True),
+        ("small v0 . n (the footnote)", (0, 0, 1), (1, 0, -1e-4), (0, 0, 1),
+             "v0 . n is small but not zero: the ray does meet the plane, far away (t = 1 / 1e-4). "
+             "Only v0 . n = 0 exactly means parallel.",
+             True),
     ]
+    # fmt: on
     cases = []
     for label, p0, v0, n, hint, hard in raw:
         args = {"p0": np.array(p0, float), "v0": _unit(v0), "n": _unit(n)}
@@ -172,43 +134,20 @@ def check_reflect(reflect_dir, *, time_limit=None):
     """Check `reflect_dir(v0, n)` -> v1, the mirror image of v0 in the plane with unit normal n."""
     from ..reflection import reflect
 
+    # fmt: off
     raw = [
-        (
-            "ordinary",
-            (1, 0, -1),
-            (0, 0, 1),
-            False,
-            "split v0 into (v0 . n) n along the normal and the rest; flip only the first.",
-        ),
-        (
-            "oblique mirror",
-            (0.2, -0.5, 0.3),
-            (1, 2, 2),
-            False,
-            "use the whole dot product v0 . n, not one component.",
-        ),
-        (
-            "normal turned round",
-            (1, 0, -1),
-            (0, 0, -1),
-            False,
-            "n appears twice in v0 - 2 (v0 . n) n: -n gives the same v1.",
-        ),
-        (
-            "straight on",
-            (0, 0, -1),
-            (0, 0, 1),
-            False,
-            "a ray along the normal comes straight back: v1 = -v0.",
-        ),
-        (
-            "grazing",
-            (1, 0, 0),
-            (0, 0, 1),
-            True,
-            "a ray along the mirror (v0 . n = 0) goes on unchanged: v1 = v0.",
-        ),
+        ("ordinary", (1, 0, -1), (0, 0, 1), False,
+             "split v0 into (v0 . n) n along the normal and the rest; flip only the first."),
+        ("oblique mirror", (0.2, -0.5, 0.3), (1, 2, 2), False,
+             "use the whole dot product v0 . n, not one component."),
+        ("normal turned round", (1, 0, -1), (0, 0, -1), False,
+             "n appears twice in v0 - 2 (v0 . n) n: -n gives the same v1."),
+        ("straight on", (0, 0, -1), (0, 0, 1), False,
+             "a ray along the normal comes straight back: v1 = -v0."),
+        ("grazing", (1, 0, 0), (0, 0, 1), True,
+             "a ray along the mirror (v0 . n = 0) goes on unchanged: v1 = v0."),
     ]
+    # fmt: on
     cases = []
     for label, v0, n, hard, hint in raw:
         args = {"v0": _unit(v0), "n": _unit(n)}
@@ -227,83 +166,31 @@ def sphere_cases():
     """Rays and spheres about the origin, with lesson's (robust) answers."""
     from ..sphere import intersect_sphere
 
+    # fmt: off
     raw = [
-        (
-            "ordinary",
-            (0, 0, -5),
-            (0, 0, 1),
-            1.0,
-            False,
-            "a = v0 . v0, b = 2 v0 . p0, c = p0 . p0 - r^2; the first positive root is t.",
-        ),
-        (
-            "off centre",
-            (0.5, 0, -3),
-            (0, 0, 1),
-            1.0,
-            False,
-            "the normal at p1 is p1 / |p1|; reflect v0 in it.",
-        ),
-        (
-            "another radius",
-            (3, 4, 0),
-            (-3, -4, 1),
-            2.0,
-            False,
-            "c = p0 . p0 - r^2 uses the radius squared.",
-        ),
-        (
-            "miss",
-            (2, 0, -3),
-            (0, 0, 1),
-            1.0,
-            False,
-            "b^2 - 4ac < 0 means no real root: the ray misses.",
-        ),
-        (
-            "sphere behind the ray",
-            (0, 0, 5),
-            (0, 0, 1),
-            1.0,
-            False,
-            "both roots negative: the sphere is behind the start, a miss.",
-        ),
-        (
-            "starting inside",
-            (0.5, 0, 0),
-            (0, 0, 1),
-            1.0,
-            True,
-            "t1 < 0 < t2: the ray starts inside and meets the wall at t2; the normal there "
-            "points inwards (it still reflects as a mirror).",
-        ),
-        (
-            "starting at the centre",
-            (0, 0, 0),
-            (1, 0, 0),
-            2.0,
-            True,
-            "from the centre every direction meets the wall at t = r and comes straight back.",
-        ),
-        (
-            "tangent",
-            (1, 0, -3),
-            (0, 0, 1),
-            1.0,
-            True,
-            "a tangent ray grazes the sphere: None, or a hit at the touching point with v1 = v0.",
-        ),
-        (
-            "far, small sphere",
-            (0.3, 0, -1e7),
-            (0, 0, 1),
-            0.5,
-            True,
-            "far away b^2 and 4ac are huge and nearly equal, so b^2 - 4ac loses its digits. "
-            "Compute it from the ray's closest approach to the centre instead: with unit v0, "
-            "(b^2 - 4ac) / 4 = r^2 - |p0 - (p0 . v0) v0|^2.",
-        ),
+        ("ordinary", (0, 0, -5), (0, 0, 1), 1.0, False,
+             "a = v0 . v0, b = 2 v0 . p0, c = p0 . p0 - r^2; the first positive root is t."),
+        ("off centre", (0.5, 0, -3), (0, 0, 1), 1.0, False,
+             "the normal at p1 is p1 / |p1|; reflect v0 in it."),
+        ("another radius", (3, 4, 0), (-3, -4, 1), 2.0, False,
+             "c = p0 . p0 - r^2 uses the radius squared."),
+        ("miss", (2, 0, -3), (0, 0, 1), 1.0, False,
+             "b^2 - 4ac < 0 means no real root: the ray misses."),
+        ("sphere behind the ray", (0, 0, 5), (0, 0, 1), 1.0, False,
+             "both roots negative: the sphere is behind the start, a miss."),
+        ("starting inside", (0.5, 0, 0), (0, 0, 1), 1.0, True,
+             "t1 < 0 < t2: the ray starts inside and meets the wall at t2; the normal there "
+             "points inwards (it still reflects as a mirror)."),
+        ("starting at the centre", (0, 0, 0), (1, 0, 0), 2.0, True,
+             "from the centre every direction meets the wall at t = r and comes straight back."),
+        ("tangent", (1, 0, -3), (0, 0, 1), 1.0, True,
+             "a tangent ray grazes the sphere: None, or a hit at the touching point with v1 = v0."),
+        ("far, small sphere", (0.3, 0, -1e7), (0, 0, 1), 0.5, True,
+             "far away b^2 and 4ac are huge and nearly equal, so b^2 - 4ac loses its digits. "
+             "Compute it from the ray's closest approach to the centre instead: with unit v0, "
+             "(b^2 - 4ac) / 4 = r^2 - |p0 - (p0 . v0) v0|^2."),
     ]
+    # fmt: on
     cases = []
     for label, p0, v0, r, hard, hint in raw:
         args = {"p0": np.array(p0, float), "v0": _unit(v0), "r": r}
@@ -341,75 +228,29 @@ def triangle_cases():
 
     unit_tri = ((0, 0, 0), (1, 0, 0), (0, 1, 0))
     tiny = tuple(tuple(1e-4 * np.array(q)) for q in unit_tri)
+    # fmt: off
     raw = [
-        (
-            "ordinary",
-            (0.2, 0.3, 1),
-            (0, 0, -1),
-            unit_tri,
-            False,
-            "solve p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1) for t1, t2, t3.",
-        ),
-        (
-            "exercise 4's first triangle",
-            exercises.P0,
-            exercises.V0,
-            exercises.TRIANGLE,
-            False,
-            "the normal is (q2 - q1) x (q3 - q1), divided by its length.",
-        ),
-        (
-            "outside the triangle",
-            (0.8, 0.8, 1),
-            (0, 0, -1),
-            unit_tri,
-            False,
-            "the plane is hit, but t2 + t3 > 1: outside the triangle, a miss.",
-        ),
+        ("ordinary", (0.2, 0.3, 1), (0, 0, -1), unit_tri, False,
+             "solve p0 + t1 v0 = q1 + t2 (q2 - q1) + t3 (q3 - q1) for t1, t2, t3."),
+        ("exercise 4's first triangle", exercises.P0, exercises.V0, exercises.TRIANGLE, False,
+             "the normal is (q2 - q1) x (q3 - q1), divided by its length."),
+        ("outside the triangle", (0.8, 0.8, 1), (0, 0, -1), unit_tri, False,
+             "the plane is hit, but t2 + t3 > 1: outside the triangle, a miss."),
         ("triangle behind the ray", (0.2, 0.3, -1), (0, 0, -1), unit_tri, False, "t1 must be > 0."),
-        (
-            "from below",
-            (0.2, 0.3, -1),
-            (0, 0, 1),
-            unit_tri,
-            False,
-            "a triangle is hit from either side.",
-        ),
-        (
-            "on an edge",
-            (0.5, 0.5, 1),
-            (0, 0, -1),
-            unit_tri,
-            True,
-            "edges count: t2 >= 0, t3 >= 0 and t2 + t3 <= 1, with equality allowed.",
-        ),
-        (
-            "through a corner",
-            (0, 0, 1),
-            (0, 0, -1),
-            unit_tri,
-            True,
-            "corners count too: t2 = t3 = 0 is q1 itself.",
-        ),
-        (
-            "parallel, in the plane",
-            (-1, 0.2, 0),
-            (1, 0, 0),
-            unit_tri,
-            True,
-            "v0 lies in the triangle's plane: the 3 x 3 system is singular. That is a miss, "
-            "not an error.",
-        ),
-        (
-            "a tiny triangle",
-            (2e-5, 3e-5, 1),
-            (0, 0, -1),
-            tiny,
-            True,
-            "the determinant scales with the triangle's size squared: a fixed cut-off such as "
-            "|det| < 1e-6 throws small triangles away. Test det = 0, or scale the cut-off.",
-        ),
+        ("from below", (0.2, 0.3, -1), (0, 0, 1), unit_tri, False,
+             "a triangle is hit from either side."),
+        ("on an edge", (0.5, 0.5, 1), (0, 0, -1), unit_tri, True,
+             "edges count: t2 >= 0, t3 >= 0 and t2 + t3 <= 1, with equality allowed."),
+        ("through a corner", (0, 0, 1), (0, 0, -1), unit_tri, True,
+             "corners count too: t2 = t3 = 0 is q1 itself."),
+        ("parallel, in the plane", (-1, 0.2, 0), (1, 0, 0), unit_tri, True,
+             "v0 lies in the triangle's plane: the 3 x 3 system is singular. That is a miss, "
+             "not an error."),
+        ("a tiny triangle", (2e-5, 3e-5, 1), (0, 0, -1), tiny, True,
+             "the determinant scales with the triangle's size squared: a fixed cut-off such as "
+             "|det| < 1e-6 throws small triangles away. Test det = 0, or scale the cut-off."),
     ]
+    # fmt: on
     cases = []
     for label, p0, v0, (q1, q2, q3), hard, hint in raw:
         args = {
@@ -452,53 +293,21 @@ def bounce_cases():
         ((-1, -1, 1), (-1, 20, 1), (20, -1, 1)),
     ]
     corner = [((0, 0, 0), (4, 0, 0), (0, 4, 0)), ((0, 0, 0), (0, 4, 0), (0, 0, 4))]
+    # fmt: off
     raw = [
-        (
-            "exercise 4",
-            ex4,
-            p0,
-            v0,
-            list(exercises.PUBLISHED_TRIANGLES),
-            False,
-            False,
-            "from each hit point, look for the nearest triangle ahead along the reflected "
-            "direction; stop when none is hit.",
-        ),
-        # Hit k is at (x, y) = (0.6, 0.25) + (k - 1) (1, 0.3), inside while x + y <= 19: 14 hits.
-        (
-            "two parallel mirrors",
-            floor_ceiling,
-            (0.1, 0.1, 0.5),
-            (1, 0.3, -1),
-            [1, 2] * 7,
-            False,
-            True,
-            "between two mirrors the ray goes back and forth until it leaves past an edge.",
-        ),
-        (
-            "a ray that misses",
-            ex4,
-            p0,
-            (-1, 0, 0),
-            [],
-            False,
-            True,
-            "no triangle ahead: an empty list.",
-        ),
-        # The wall x = 0 at (0, 0.8, 0.5), the floor at (1, 0.6, 0), then away from both.
-        (
-            "a corner of two mirrors",
-            corner,
-            (1, 1, 1),
-            (-1, -0.2, -0.5),
-            [2, 1],
-            True,
-            True,
-            "after a bounce the hit point is rounded and may lie just behind the mirror: the "
-            "next search can find the same triangle again at t ~ 1e-16. A flat mirror cannot "
-            "be hit twice in a row, so leave out the one just hit.",
-        ),
+        ("exercise 4", ex4, p0, v0, list(exercises.PUBLISHED_TRIANGLES), False, False,
+             "from each hit point, look for the nearest triangle ahead along the reflected "
+             "direction; stop when none is hit."),
+        ("two parallel mirrors", floor_ceiling, (0.1, 0.1, 0.5), (1, 0.3, -1), [1, 2] * 7, False, True,
+             "between two mirrors the ray goes back and forth until it leaves past an edge."),
+        ("a ray that misses", ex4, p0, (-1, 0, 0), [], False, True,
+             "no triangle ahead: an empty list."),
+        ("a corner of two mirrors", corner, (1, 1, 1), (-1, -0.2, -0.5), [2, 1], True, True,
+             "after a bounce the hit point is rounded and may lie just behind the mirror: the "
+             "next search can find the same triangle again at t ~ 1e-16. A flat mirror cannot "
+             "be hit twice in a row, so leave out the one just hit."),
     ]
+    # fmt: on
     cases = []
     for label, tris, p0, v0, want, hard, reveal, hint in raw:
         args = {
@@ -544,64 +353,24 @@ def refraction_cases():
     """Unit v0, unit n facing the ray (v0 . n < 0) and eta = n1 / n2, with lesson's answers."""
     from ..refraction import snell
 
+    # fmt: off
     raw = [
-        (
-            "straight in",
-            (0, 0, -1),
-            (0, 0, 1),
-            1 / 1.5,
-            False,
-            "along the normal nothing bends: v1 = v0.",
-        ),
-        (
-            "into glass",
-            (0.6, 0, -0.8),
-            (0, 0, 1),
-            1 / 1.5,
-            False,
-            "keep the tangential part v0 + cos_i n, scaled by eta; then add -cos_t n.",
-        ),
-        (
-            "a tilted surface",
-            (0.3, -0.2, -0.9),
-            (0.1, 0.2, 1),
-            1 / 1.33,
-            False,
-            "cos_i = -v0 . n with the whole dot product.",
-        ),
-        (
-            "out of glass",
-            (0.5, 0, -1),
-            (0, 0, 1),
-            1.5,
-            False,
-            "eta = n1 / n2 > 1 when leaving glass: the ray bends away from the normal.",
-        ),
-        (
-            "no change of medium",
-            (0.6, 0.48, -0.64),
-            (0, 0, 1),
-            1.0,
-            False,
-            "eta = 1: the ray goes straight on.",
-        ),
-        (
-            "total internal reflection",
-            (0.8, 0, -0.6),
-            (0, 0, 1),
-            1.5,
-            True,
-            "eta^2 sin_i^2 > 1 leaves no real cos_t: return None (total internal reflection).",
-        ),
-        (
-            "grazing, into glass",
-            (1, 0, -1e-6),
-            (0, 0, 1),
-            1 / 1.5,
-            True,
-            "near 90 degrees the ray enters at nearly the critical angle; it still enters.",
-        ),
+        ("straight in", (0, 0, -1), (0, 0, 1), 1 / 1.5, False,
+             "along the normal nothing bends: v1 = v0."),
+        ("into glass", (0.6, 0, -0.8), (0, 0, 1), 1 / 1.5, False,
+             "keep the tangential part v0 + cos_i n, scaled by eta; then add -cos_t n."),
+        ("a tilted surface", (0.3, -0.2, -0.9), (0.1, 0.2, 1), 1 / 1.33, False,
+             "cos_i = -v0 . n with the whole dot product."),
+        ("out of glass", (0.5, 0, -1), (0, 0, 1), 1.5, False,
+             "eta = n1 / n2 > 1 when leaving glass: the ray bends away from the normal."),
+        ("no change of medium", (0.6, 0.48, -0.64), (0, 0, 1), 1.0, False,
+             "eta = 1: the ray goes straight on."),
+        ("total internal reflection", (0.8, 0, -0.6), (0, 0, 1), 1.5, True,
+             "eta^2 sin_i^2 > 1 leaves no real cos_t: return None (total internal reflection)."),
+        ("grazing, into glass", (1, 0, -1e-6), (0, 0, 1), 1 / 1.5, True,
+             "near 90 degrees the ray enters at nearly the critical angle; it still enters."),
     ]
+    # fmt: on
     cases = []
     for label, v0, n, eta, hard, hint in raw:
         args = {"v0": _unit(v0), "n": _unit(n), "eta": eta}
@@ -638,29 +407,19 @@ def check_schlick(schlick_R, *, time_limit=None):
     """
     from ..reflectance import schlick
 
+    # fmt: off
     raw = [
         ("straight in", 1.0, 1.0, 1.5, False, "at cos_i = 1 Schlick gives R0 exactly."),
         ("oblique", 0.5, 1.0, 1.5, False, "R = R0 + (1 - R0)(1 - cos)^5."),
         ("grazing", 0.0, 1.0, 1.5, False, "at cos_i = 0 every surface reflects everything."),
         ("water", 0.3, 1.0, 1.33, False, "R0 = ((n1 - n2) / (n1 + n2))^2."),
-        (
-            "from glass into air",
-            0.9,
-            1.5,
-            1.0,
-            True,
-            "going into the less dense medium, use the cosine on that side, cos_t (from "
-            "Snell's law), in (1 - cos)^5: with cos_i the steep rise comes at the wrong angle.",
-        ),
-        (
-            "total internal reflection",
-            0.5,
-            1.5,
-            1.0,
-            True,
-            "past the critical angle all light is reflected: R = 1.",
-        ),
+        ("from glass into air", 0.9, 1.5, 1.0, True,
+             "going into the less dense medium, use the cosine on that side, cos_t (from "
+             "Snell's law), in (1 - cos)^5: with cos_i the steep rise comes at the wrong angle."),
+        ("total internal reflection", 0.5, 1.5, 1.0, True,
+             "past the critical angle all light is reflected: R = 1."),
     ]
+    # fmt: on
     cases = [
         Case(label, {"cos_i": c, "n1": n1, "n2": n2}, schlick(c, n1, n2), hint, hard)
         for label, c, n1, n2, hard, hint in raw
