@@ -9,7 +9,7 @@ plotting and widget helpers live in modules of their own.
 [0.0, 0.0, 0.0]
 """
 
-from ._validate import InputError
+from ._validate import InputError, RangeError
 from .hit import Hit
 from .plane import intersect_plane
 from .reflectance import fresnel, schlick
@@ -23,6 +23,7 @@ from .triangle import intersect_triangle
 __all__ = [
     "Hit",
     "InputError",
+    "RangeError",
     "Path",
     "Paths",
     "Plane",
