@@ -23,9 +23,13 @@ bounded (brute force holds rays x triangles at once).
 
 Fair play: the same rays for everyone (converted to float32 inside the timed
 call for the float32 peers: a user pays that too); hit decisions compared
-before speeds (rays hit by one and missed by the other; more than 0.01 % is a
-failed check); rounds interleaved, the order reversed each round, the median
-kept. A peer that is missing (not installed, or Mitsuba's llvm variant without
+before speeds (rays hit by one and missed by the other, printed). A float32
+peer sees the rays and the scene rounded to float32, which moves a ray grazing
+an edge to the other side of it: each disagreeing ray is traced again by
+lesson on those rounded inputs, and if lesson then decides as the peer did the
+disagreement is "explained_by_float32". More than 0.01 % of the rays
+disagreeing otherwise is a failed check, printed as FAILED. Rounds are
+interleaved, the order reversed each round, the median kept. A peer that is missing (not installed, or Mitsuba's llvm variant without
 libLLVM) is a "not installed" column. Ratios are lesson's rate / the peer's
 rate: above 1 lesson is faster. Compare ratios within one run; this machine is
 shared and its absolute times wander.
@@ -472,7 +476,7 @@ def agreement_text(name, peer, a):
     verdict = "ok" if a["ok"] else f"FAILED (more than {FAIL_FRACTION:.2%} disagree{beyond})"
     extra = "".join(f", {k} {v}" for k, v in a.items() if k not in _AGREE_KEYS)
     return (
-        f"    agree {name} vs {peer}: {a['rays']} rays, hit by lesson only {a['hit_by_lesson_only']}, "
+        f"    agree {name} vs {peer}: {a['rays']} rays, hit by {name} only {a['hit_by_lesson_only']}, "
         f"by {peer} only {a['hit_by_peer_only']}{extra}: {verdict}"
     )
 
