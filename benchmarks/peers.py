@@ -791,7 +791,7 @@ class Bench:
             cells = [workload, unit]
             for c in cols:
                 if c in values:
-                    cells.append(f"{values[c]:.3g}")
+                    cells.append(num(values[c]))
                 elif c in self.missing and self.missing[c] and "not installed" in self.missing[c]:
                     cells.append("not installed")
                 else:
@@ -799,7 +799,7 @@ class Bench:
             for lc, pc in ratio_cols:
                 rate = (lambda v: 1 / v) if unit == "us" else (lambda v: v)
                 if lc in values and pc in values:
-                    cells.append(f"{rate(values[lc]) / rate(values[pc]):.3g}")
+                    cells.append(num(rate(values[lc]) / rate(values[pc])))
                 else:
                     cells.append("–")
             if "lesson numba 2 threads" in cols:
@@ -809,12 +809,18 @@ class Bench:
         return "\n".join(lines)
 
 
+def num(v):
+    """A table's number: 3 significant digits, no exponent above 1."""
+    return f"{v:.0f}" if v >= 100 else f"{v:.3g}"
+
+
 def machine():
     return {
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cpus": os.cpu_count(),
         "platform": platform.platform(),
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
     }
 
 
@@ -910,7 +916,8 @@ def main(argv=None):
     s = bench.size
     print(
         f"lesson backends {[label(b) for b in bench.backends]}, peers {versions()}, "
-        f"one thread each, {s['rounds']} rounds, median"
+        f"one thread each, {s['rounds']} rounds, median; "
+        f"load average {bench.results['machine']['load_average']}"
     )
     for col, why in bench.missing.items():
         print(f"  {col}: {why}")
