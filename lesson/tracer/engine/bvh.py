@@ -1,0 +1,273 @@
+"""A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
+
+    bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False) -> (t, face)
+
+The nearest hit 0 < t < t_max of the ray o + t d among the triangles, and its
+face (the index into the mesh's faces); (inf, -1) for none. `skip_face` is a
+face never hit (the one the ray just left: a flat face is never met again),
+-1 for none. Equal t: the lower face wins, as in brute force.
+`nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32)` -> (t (N,), face (N,))
+loops it over rays. Both numba-compiled when numba is present (see
+`lesson.tracer.engine.triangle`), else plain Python.
+
+Layout (`build(q1, q2, q3)` returns a `BVH` with these arrays):
+nodes_lo, nodes_hi (n, 3) float64   each node's box
+nodes_info (n, 3) int64             (a, count, axis): a leaf when count > 0, its
+                                    triangles tri_*[a:a + count]; an inner node
+                                    when count == 0, its left child the next
+                                    node (depth first) and its right child a,
+                                    split along `axis`
+tri_q1, tri_q2, tri_q3 (F, 3)       the vertices, reordered leaf by leaf
+tri_face (F,) int64                 each reordered triangle's face index
+
+Build: binned SAH (`BINS` = 12 bins of the centroids along the widest axis,
+cost = traversal 1 + sum over children of count * area / parent area), leaves
+of at most `LEAF` = 4 triangles; a split that the bins cannot make (all
+centroids equal) halves the triangles by count.
+
+Traversal: near child first (by the sign of d along the node's axis), a fixed
+stack of `STACK` entries (the build caps the depth below it). The slab test is
+pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
+1 + 2 gamma(3), so that rounding cannot lose a ray through a box's face, edge
+or corner; a zero component of d gives +-inf reciprocals and a NaN slab
+(a ray in the slab's plane) is ignored, so such rays are neither lost nor
+invented. The leaves use the watertight test of `engine.triangle` (or the
+method asked for).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .triangle import COMPILED, jit, triangle_t
+
+BINS, LEAF, STACK = 12, 4, 64
+MAX_DEPTH = STACK - 4
+_EPS = 2.0**-53
+GAMMA3 = 3 * _EPS / (1 - 3 * _EPS)
+WIDEN = 1 + 2 * GAMMA3
+INF = float("inf")
+
+
+@dataclass(frozen=True)
+class BVH:
+    nodes_lo: np.ndarray
+    nodes_hi: np.ndarray
+    nodes_info: np.ndarray
+    tri_q1: np.ndarray
+    tri_q2: np.ndarray
+    tri_q3: np.ndarray
+    tri_face: np.ndarray
+
+    def arrays(self):
+        return (
+            self.nodes_lo,
+            self.nodes_hi,
+            self.nodes_info,
+            self.tri_q1,
+            self.tri_q2,
+            self.tri_q3,
+            self.tri_face,
+        )
+
+    def __len__(self):
+        return len(self.nodes_info)
+
+
+def build(q1, q2, q3):
+    """The BVH of the triangles q1 q2 q3 (F, 3) each (float64)."""
+    q1, q2, q3 = (np.ascontiguousarray(q, dtype=np.float64) for q in (q1, q2, q3))
+    lo = np.minimum(np.minimum(q1, q2), q3)
+    hi = np.maximum(np.maximum(q1, q2), q3)
+    centroid = (lo + hi) / 2
+    nodes_lo, nodes_hi, nodes_info, order = [], [], [], []
+
+    def area(l, h):
+        e = np.maximum(h - l, 0)
+        return e[..., 0] * e[..., 1] + e[..., 1] * e[..., 2] + e[..., 2] * e[..., 0]
+
+    def node(idx, depth):
+        k = len(nodes_info)
+        nodes_lo.append(lo[idx].min(axis=0))
+        nodes_hi.append(hi[idx].max(axis=0))
+        nodes_info.append([0, 0, 0])
+        n = len(idx)
+        if n <= LEAF:
+            nodes_info[k] = [len(order), n, 0]
+            order.extend(idx.tolist())
+            return
+        c = centroid[idx]
+        cl, ch = c.min(axis=0), c.max(axis=0)
+        axis = int(np.argmax(ch - cl))
+        ext = ch[axis] - cl[axis]
+        left = None
+        if ext > 0 and depth < MAX_DEPTH:
+            b = np.minimum((BINS * (c[:, axis] - cl[axis]) / ext).astype(np.int64), BINS - 1)
+            count = np.bincount(b, minlength=BINS)
+            blo = np.full((BINS, 3), np.inf)
+            bhi = np.full((BINS, 3), -np.inf)
+            np.minimum.at(blo, b, lo[idx])
+            np.maximum.at(bhi, b, hi[idx])
+            llo, lhi = np.minimum.accumulate(blo), np.maximum.accumulate(bhi)
+            rlo = np.minimum.accumulate(blo[::-1])[::-1]
+            rhi = np.maximum.accumulate(bhi[::-1])[::-1]
+            nl = np.cumsum(count)[:-1]
+            nr = n - nl
+            cost = nl * area(llo[:-1], lhi[:-1]) + nr * area(rlo[1:], rhi[1:])
+            cost = np.where((nl > 0) & (nr > 0), cost, np.inf)
+            split = int(np.argmin(cost))
+            if np.isfinite(cost[split]):
+                left = b <= split
+        if left is None:  # no split by the bins: halve by count along the axis
+            left = np.zeros(n, dtype=bool)
+            left[np.argsort(c[:, axis], kind="stable")[: n // 2]] = True
+        node(idx[left], depth + 1)
+        nodes_info[k] = [len(nodes_info), 0, axis]
+        node(idx[~left], depth + 1)
+
+    node(np.arange(len(q1)), 0)
+    order = np.array(order, dtype=np.int64)
+    return BVH(
+        np.array(nodes_lo, dtype=np.float64),
+        np.array(nodes_hi, dtype=np.float64),
+        np.array(nodes_info, dtype=np.int64),
+        q1[order].copy(),
+        q2[order].copy(),
+        q3[order].copy(),
+        order,
+    )
+
+
+@jit
+def _recip(x):
+    """1 / x, with 1 / +-0 = +-inf (numba's and Python's 1 / 0 raise)."""
+    if x == 0:
+        return np.copysign(INF, x)
+    return 1 / x
+
+
+@jit
+def _slab(lo, hi, o, inv, t0, t1):
+    """The ray's t interval [t0, t1] narrowed to the slab lo <= o + t d <= hi."""
+    tn = (lo - o) * inv
+    tf = (hi - o) * inv
+    if tn > tf:
+        tn, tf = tf, tn
+    tf *= WIDEN
+    # NaN (0 * inf: the ray lies in the slab's plane) leaves the interval as it is.
+    if tn > t0:
+        t0 = tn
+    if tf < t1:
+        t1 = tf
+    return t0, t1
+
+
+@jit
+def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best):
+    """The entry t of the ray into node k's box, or inf if it misses it before t_best."""
+    t0, t1 = 0.0, t_best
+    t0, t1 = _slab(nodes_lo[k, 0], nodes_hi[k, 0], ox, ix, t0, t1)
+    t0, t1 = _slab(nodes_lo[k, 1], nodes_hi[k, 1], oy, iy, t0, t1)
+    t0, t1 = _slab(nodes_lo[k, 2], nodes_hi[k, 2], oz, iz, t0, t1)
+    if t0 <= t1:
+        return t0
+    return INF
+
+
+@jit
+def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False):  # fmt: skip
+    """(t, face) of the ray's nearest hit with 0 < t < t_max, (inf, -1) for none."""
+    ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
+    t_best, f_best = t_max, -1
+    stack = np.empty(STACK, dtype=np.int64)
+    top = 0
+    k = 0
+    if _box(nodes_lo, nodes_hi, 0, ox, oy, oz, ix, iy, iz, t_best) == INF:
+        return INF, -1
+    while True:
+        count = nodes_info[k, 1]
+        if count > 0:
+            a = nodes_info[k, 0]
+            for i in range(a, a + count):
+                f = tri_face[i]
+                if f == skip_face:
+                    continue
+                t = triangle_t(method_id, ox, oy, oz, dx, dy, dz,
+                               tri_q1[i, 0], tri_q1[i, 1], tri_q1[i, 2],
+                               tri_q2[i, 0], tri_q2[i, 1], tri_q2[i, 2],
+                               tri_q3[i, 0], tri_q3[i, 1], tri_q3[i, 2], f32)  # fmt: skip
+                if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
+                    t_best, f_best = t, f
+        else:
+            near, far = k + 1, nodes_info[k, 0]
+            axis = nodes_info[k, 2]
+            d = dx if axis == 0 else (dy if axis == 1 else dz)
+            if d < 0:
+                near, far = far, near
+            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, t_best)
+            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, t_best)
+            if tn != INF and tf != INF:
+                stack[top] = far
+                top += 1
+                k = near
+                continue
+            if tn != INF:
+                k = near
+                continue
+            if tf != INF:
+                k = far
+                continue
+        # Pop the next node that the ray still enters before the best hit.
+        found = False
+        while top > 0:
+            top -= 1
+            k = stack[top]
+            if _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best) != INF:
+                found = True
+                break
+        if not found:
+            break
+    if f_best < 0:
+        return INF, -1
+    return t_best, f_best
+
+
+@jit
+def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
+                 method_id, o, d, t_max, skip, f32=False):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i]: (t (N,), face (N,))."""
+    n = o.shape[0]
+    t = np.empty(n, dtype=np.float64)
+    face = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        t[i], face[i] = bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
+                                    tri_face, method_id, o[i, 0], o[i, 1], o[i, 2],
+                                    d[i, 0], d[i, 1], d[i, 2], t_max[i], skip[i], f32)  # fmt: skip
+    return t, face
+
+
+@jit
+def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False):
+    """Every ray against every triangle (faces in order): (t (N,), face (N,))."""
+    n = o.shape[0]
+    t = np.full(n, INF)
+    face = np.full(n, -1, dtype=np.int64)
+    for i in range(n):
+        best, fb = t_max[i], -1
+        for f in range(tri_q1.shape[0]):
+            if f == skip[i]:
+                continue
+            tf = triangle_t(method_id, o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2],
+                            tri_q1[f, 0], tri_q1[f, 1], tri_q1[f, 2],
+                            tri_q2[f, 0], tri_q2[f, 1], tri_q2[f, 2],
+                            tri_q3[f, 0], tri_q3[f, 1], tri_q3[f, 2], f32)  # fmt: skip
+            if tf < best:
+                best, fb = tf, f
+        if fb >= 0:
+            t[i], face[i] = best, fb
+    return t, face
+
+
+__all__ = ["BVH", "COMPILED", "bvh_nearest", "brute_many", "build", "nearest_many"]
