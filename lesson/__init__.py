@@ -17,12 +17,13 @@ from .reflection import reflect
 from .refraction import refract
 from .sphere import intersect_sphere
 from .tracer.scene import Path, Paths, Scene
-from .tracer.surfaces import Plane, Sphere, Triangle
+from .tracer.surfaces import Mesh, Plane, Sphere, Triangle
 from .triangle import intersect_triangle
 
 __all__ = [
     "Hit",
     "InputError",
+    "Mesh",
     "Path",
     "Paths",
     "Plane",

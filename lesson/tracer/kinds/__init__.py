@@ -7,10 +7,11 @@ here and one entry below.
 """
 
 from .base import Surface
+from .mesh import Mesh
 from .plane import Plane
 from .sphere import Sphere
 from .triangle import Triangle
 
-KINDS = {cls.kind: cls for cls in (Sphere, Triangle, Plane)}
+KINDS = {cls.kind: cls for cls in (Sphere, Triangle, Plane, Mesh)}
 
-__all__ = ["KINDS", "Plane", "Sphere", "Surface", "Triangle"]
+__all__ = ["KINDS", "Mesh", "Plane", "Sphere", "Surface", "Triangle"]

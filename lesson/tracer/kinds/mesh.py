@@ -1,0 +1,336 @@
+"""The mesh kind: a two-sided mirror made of triangles sharing vertices.
+
+`Mesh(vertices, faces)`: vertices (V, 3) finite reals, faces (F, 3) integer
+indices into them. Faces of zero area (collinear or repeated vertices) are
+skipped, not refused: meshes read from files often carry a few; their indices
+are in `mesh.skipped`, and face numbers (`Hit.face`) always count the faces as
+given. A mesh with no face of nonzero area is refused. Glass meshes are not
+built yet: a mesh is a mirror.
+
+Each face is the triangle q1 q2 q3 = vertices[face] and is tested with the
+kernels of `lesson.triangle` (watertight by default): a vertex shared by two
+faces gives the same numbers in both, so a ray through a shared edge or vertex
+of a closed mesh cannot slip through (tests/test_mesh.py aims rays at them).
+
+How rays find the nearest face
+------------------------------
+With numba (`lesson.tracer.engine`): brute force over the faces below
+`BVH_MIN_FACES` faces, else a BVH (binned SAH, `lesson.tracer.engine.bvh`),
+both running the scalar kernels of `engine.triangle`. Without numba: brute
+force in numpy over chunks of about `CHUNK` ray-face pairs (the memory does
+not grow with the number of faces), or, from `BVH_MIN_FACES_PYTHON` faces,
+the same BVH traversal run as Python, one ray at a time. The thresholds come
+from benchmarks/mesh_crossover.py (see there).
+
+The tracer's contract (see `lesson.tracer.kinds.base`): `roots` gives each
+ray's nearest t at each mesh, `surface` the point and the normal of the face
+hit (the face is found again as the lowest face whose t is exactly that t),
+`again` the nearest t of a ray that has just left the mesh, measured from its
+hit point p1 and skipping the faces whose plane passes within the scene's
+spawn delta of p1 (the face just left and, at a seam, its neighbours).
+`nearest(o, d, method, skip=None)` gives (t, face) for the compiled tracer.
+"""
+
+import numpy as np
+
+from ... import _validate, triangle
+from ..._exact import _cramer, _like, exact
+from ..._vec import cross, differences, max_abs, unit
+from .base import Surface
+from .triangle import _inside
+
+# The crossover (benchmarks/mesh_crossover.py, this 2-core machine, 2e3 rays):
+# compiled: brute force wins up to ~8 faces, the BVH from 16 on;
+# numpy: chunked brute force wins below ~64 faces, the Python BVH above.
+BVH_MIN_FACES = 12
+BVH_MIN_FACES_PYTHON = 64
+CHUNK = 16384  # ray-face pairs per numpy chunk
+SPAWN_ULPS = 16  # as lesson.tracer.scene.SPAWN_ULPS (kinds sit below the scene)
+
+
+class Mesh(Surface):
+    """A two-sided mirror mesh: faces (F, 3) indices into vertices (V, 3).
+
+    >>> m = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    >>> m.intersect([0.75, 0.75, 1], [0, 0, -1])
+    Hit(t=1.0000, point=(0.7500, 0.7500, 0.0000), normal=(0.0000, 0.0000, 1.0000), direction=(0.0000, 0.0000, 1.0000), barycentric=(0.5000, 0.2500), face=1)
+    """
+
+    kind = "mesh"
+    METHODS, default, textbook = triangle.METHODS, "watertight", "solve"
+    slow = ("solve",)
+    fields, optional = ("vertices", "faces"), ("method",)
+    stacked = ()
+
+    def __init__(self, vertices, faces, method="watertight"):
+        v = _validate.real_array(vertices, "vertices", np.float64, "numbers of shape (V, 3)")
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
+            raise _validate.InputError(f"vertices must have shape (V, 3), V >= 1, got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise _validate.InputError("vertices must be finite, got a NaN or an infinity")
+        self.vertices = v
+        self.faces = _faces(faces, len(v))
+        q1, q2, q3 = (v[self.faces[:, k]] for k in range(3))
+        (e1, e2), _, _ = differences([(q2, q1), (q3, q1)], degree=2)
+        n = cross(e1, e2)
+        ok = max_abs(n) > 0
+        self.skipped = np.flatnonzero(~ok)
+        if not ok.any():
+            raise _validate.InputError("faces must include a triangle of nonzero area, got none")
+        self.face_index = np.flatnonzero(ok)
+        self.q1, self.q2, self.q3 = (np.ascontiguousarray(q[ok]) for q in (q1, q2, q3))
+        n = n[ok]
+        self.normals = unit(n)
+        self.method = self._method(method)
+        self._bvh = None
+        self._cast = {}
+
+    def __len__(self):
+        return len(self.face_index)
+
+    def __repr__(self):
+        return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"
+
+    def extent(self):
+        return float(np.max(np.abs(self.vertices)))
+
+    def intersect(self, p0, v0):
+        """The nearest hit of the ray from p0 along v0: a `Hit` with `face`, or None."""
+        from ...hit import make_hit
+
+        p0, v0 = _validate.one_ray(p0, v0)
+        t, k = self._nearest(p0[None], v0[None], self.method)
+        if not np.isfinite(t[0]):
+            return None
+        k = int(k[0])
+        _, t2, t3, e = triangle.scaled_hits(p0, v0, self.q1[k], self.q2[k], self.q3[k], self.method)
+        t1 = _validate.representable(t[0], 0)
+        return make_hit(
+            p0,
+            v0,
+            t1,
+            self.normals[k].astype(p0.dtype),
+            barycentric=(float(t2), float(t3)),
+            face=int(self.face_index[k]),
+        )
+
+    # === Nearest faces: (t, k) with k an index into the kept faces === #
+
+    def bvh(self):
+        """The mesh's BVH (`lesson.tracer.engine.bvh.BVH`), built on first use."""
+        if self._bvh is None:
+            from ..engine import bvh
+
+            self._bvh = bvh.build(self.q1, self.q2, self.q3)
+        return self._bvh
+
+    def nearest(self, o, d, method=None, skip=None):
+        """(t, face) of rays o, d (N, 3) at this mesh: t +inf and face -1 for a miss;
+        `skip` (N,) a face (as given) each ray ignores, or -1."""
+        method = self._method(method or self.method)
+        if skip is not None:
+            local = np.full(len(self.faces) + 1, -1)
+            local[self.face_index] = np.arange(len(self.face_index))
+            skip = local[np.asarray(skip)]
+        t, k = self._nearest(np.asarray(o), np.asarray(d), method, skip)
+        return t, np.where(k >= 0, self.face_index[np.maximum(k, 0)], -1)
+
+    def _nearest(self, o, d, method, skip=None, t_max=None):
+        n, dtype = len(o), o.dtype
+        skip = np.full(n, -1, dtype=np.int64) if skip is None else skip.astype(np.int64)
+        t_max = np.full(n, np.inf) if t_max is None else t_max.astype(np.float64)
+        from ..engine import triangle as kernel
+
+        big = len(self) >= (BVH_MIN_FACES if kernel.COMPILED else BVH_MIN_FACES_PYTHON)
+        if kernel.COMPILED or big:
+            from ..engine import bvh
+
+            mid, f32 = kernel.METHOD_IDS[method], dtype == np.float32
+            o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
+            if big:
+                t, k = bvh.nearest_many(*self.bvh().arrays()[:6], _ids(self.bvh()), mid, o64, d64, t_max, skip, f32)  # fmt: skip
+            else:
+                q = self._q(np.float64)
+                t, k = bvh.brute_many(*q, mid, o64, d64, t_max, skip, f32)
+            return t.astype(dtype), k
+        return self._brute_numpy(o, d, method, skip, t_max)
+
+    def _q(self, dtype):
+        if dtype not in self._cast:
+            self._cast[dtype] = tuple(q.astype(dtype) for q in (self.q1, self.q2, self.q3))
+        return self._cast[dtype]
+
+    def _brute_numpy(self, o, d, method, skip, t_max, near_t=None, delta=None):
+        """Chunks of rays x faces through `lesson.triangle.triangle_hits`: the nearest t
+        (ties: the lowest face). With `near_t`: the face whose t is nearest to it
+        (exactly it when it came from the same kernel). With `delta`: faces whose
+        plane passes within delta of the ray's origin are skipped."""
+        n, m = len(o), len(self)
+        q1, q2, q3 = self._q(o.dtype)
+        t = np.full(n, np.inf, dtype=o.dtype)
+        k = np.full(n, -1, dtype=np.int64)
+        rows = max(1, CHUNK // m)
+        cols = min(m, CHUNK)
+        for a in range(0, n, rows):
+            r = slice(a, a + rows)
+            for b in range(0, m, cols):
+                c = slice(b, b + cols)
+                tc = triangle.triangle_hits(o[r, None], d[r, None], q1[c], q2[c], q3[c], method)[0]
+                faces = np.arange(b, min(m, b + cols))
+                tc = np.where((faces == skip[r, None]) | (tc >= t_max[r, None]), np.inf, tc)
+                if delta is not None:
+                    dist = _plane_distance(o[r], self.q1[c], self.normals[c])
+                    tc = np.where(dist <= delta[r, None], np.inf, tc)
+                score = tc if near_t is None else np.abs(tc - near_t[r, None])
+                j = np.argmin(score, axis=1)
+                sj = score[np.arange(len(tc)), j]
+                best = t if near_t is None else np.abs(t - near_t)
+                better = sj < best[r]
+                t[r] = np.where(better, tc[np.arange(len(tc)), j], t[r])
+                k[r] = np.where(better, faces[j], k[r])
+        return t, k
+
+    def _faces_at(self, o, d, t, method):
+        """The face whose t is (exactly, from the same kernel) t for each ray (t finite)."""
+        n = len(o)
+        return self._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf), near_t=t)[1]
+
+    # === The tracer === #
+
+    @classmethod
+    def stack(cls, objects):
+        return (_Meshes(objects),)
+
+    @staticmethod
+    def roots(o, d, arrays, method):
+        meshes = arrays[0]
+        o, d = o[:, 0], d[:, 0]
+        t = np.empty((len(o), len(meshes)), dtype=o.dtype)
+        for j, mesh in enumerate(meshes):
+            t[:, j] = mesh._nearest(o, d, method)[0]
+        return (t,)
+
+    @staticmethod
+    def surface(o, d, t, arrays, j, method):
+        meshes = arrays[0]
+        point = o + t[:, None] * d
+        normal = np.empty_like(o)
+        for jj in np.unique(j):
+            rows = np.flatnonzero(j == jj)
+            k = meshes[jj]._faces_at(o[rows], d[rows], t[rows], method)
+            normal[rows] = meshes[jj].normals[k]
+        return point, normal
+
+    @staticmethod
+    def again(p1, d, arrays, cols, inward, method):
+        """Rays that just left meshes `cols` at p1: the nearest t from p1, skipping the
+        faces whose plane passes within the spawn delta of p1."""
+        meshes = arrays[0]
+        t = np.full(len(p1), np.inf, dtype=p1.dtype)
+        for jj in np.unique(cols):
+            rows = np.flatnonzero(cols == jj)
+            t[rows] = meshes[jj]._again(p1[rows], d[rows], method)
+        return t
+
+    def _again(self, p1, d, method):
+        scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
+        delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
+        n = len(p1)
+        return self._brute_numpy(
+            p1, d, method, np.full(n, -1), np.full(n, np.inf), delta=delta.astype(np.float64)
+        )[0]
+
+    # === The reference tracer: exact arithmetic, face by face === #
+
+    def exact_step(self, p, v, again, inward):
+        """(t, normal) of the exact ray p + t v at the nearest face, or (None, None).
+
+        The face just left is met at t = 0 exactly, which is no hit (t > 0), so
+        `again` needs nothing of its own."""
+        best = None
+        for q in zip(self.q1, self.q2, self.q3):
+            solved = _cramer(p, v, *(_like(p, exact(x)) for x in q))
+            if solved is None or not _inside(*solved[:3]):
+                continue
+            if best is None or solved[0] < best[0]:
+                best = solved
+        if best is None:
+            return None, None
+        return best[0], best[3]
+
+    @classmethod
+    def exact_case(cls, p0, v0, vertices, faces):
+        """The exact nearest hit of the ray p0 + t v0 at the mesh (a dict as
+        `Triangle.exact_case`'s, with `face`)."""
+        mesh = cls(vertices, faces)
+        p, v = exact(p0), exact(v0)
+        best = None
+        for k, q in enumerate(zip(mesh.q1, mesh.q2, mesh.q3)):
+            solved = _cramer(p, v, *(exact(x) for x in q))
+            if solved is not None and _inside(*solved[:3]):
+                if best is None or solved[0] < best[0][0]:
+                    best = (solved, k)
+        if best is None:
+            return {"hit": False, "t": None}
+        from ..._exact import _hit
+
+        (t1, t2, t3, normal), k = best
+        out = _hit(p, v, t1, normal)
+        out["barycentric"], out["face"] = (t2, t3), int(mesh.face_index[k])
+        return out
+
+    # === Figures === #
+
+    def draw(self, ax, color="tab:purple", label=None):
+        """The faces as one Poly3DCollection; returns the vertices (V, 3)."""
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        tris = np.stack([self.q1, self.q2, self.q3], axis=1)
+        ax.add_collection3d(
+            Poly3DCollection(tris, facecolor=color, alpha=0.35, edgecolor=color, linewidth=0.3)
+        )
+        if label is not None:
+            c = self.vertices.mean(axis=0)
+            ax.text(c[0], c[1], c[2], label, color=color)
+        return self.vertices
+
+
+class _Meshes(tuple):
+    """A group's meshes, standing in for its stacked arrays (`astype` keeps them)."""
+
+    def astype(self, dtype):
+        return self
+
+
+def _plane_distance(p, q1, normals):
+    """|(p - q1) . n| of points p (N, 3) from the planes of faces (q1, n) (M, 3): (N, M)."""
+    p = p.astype(np.float64)
+    return np.abs(p @ normals.T - np.sum(q1 * normals, axis=1))
+
+
+def _ids(b):
+    return b.arrays()[6]
+
+
+def _faces(faces, nv):
+    try:
+        raw = np.asarray(faces)
+    except (TypeError, ValueError):
+        raise _validate.InputError(
+            f"faces must be integers of shape (F, 3), got {faces!r}"
+        ) from None
+    if raw.dtype.kind not in "iu" and not (raw.dtype == object or raw.size == 0):
+        raise _validate.InputError(f"faces must be integers of shape (F, 3), got dtype {raw.dtype}")
+    if raw.dtype == object and not all(
+        isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_)) for x in raw.flat
+    ):
+        raise _validate.InputError("faces must be integers of shape (F, 3)")
+    if raw.ndim != 2 or raw.shape[1] != 3 or len(raw) == 0:
+        raise _validate.InputError(f"faces must have shape (F, 3), F >= 1, got {raw.shape}")
+    bad = (raw < 0) | (raw >= nv)
+    if np.any(bad):
+        f = int(np.argwhere(bad)[0][0])
+        raise _validate.InputError(
+            f"faces must index the {nv} vertices (0 to {nv - 1}), got face {f} = {raw[f].tolist()}"
+        )
+    return raw.astype(np.int64)
