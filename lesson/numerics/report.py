@@ -34,7 +34,9 @@ from .refractions import RefractionCase
 # lesson.tracer.kinds), then refraction. Each gives its methods, its default
 # and textbook one, its kernel on a case (`answer_of`, `case_kernel`) and the
 # exact twin (`exact_case`).
-SUBJECTS = (*SURFACES.values(), RefractionCase)
+# A kind measured through another (a mesh's faces are the triangle kind's) has
+# report = False.
+SUBJECTS = (*(s for s in SURFACES.values() if s.report), RefractionCase)
 KINDS = {s.kind: s.METHODS for s in SUBJECTS}
 DEFAULTS = {**{s.kind: s.default for s in SUBJECTS}, "spawn": "exclude"}
 TEXTBOOK = {**{s.kind: s.textbook for s in SUBJECTS}, "spawn": "t_min"}

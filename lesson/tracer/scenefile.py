@@ -89,7 +89,10 @@ def load_scene(path):
     """
     name = "<stdin>" if path == "-" else display_name(path)
     data = decode(read_bytes(path, name), name)
-    return parse_scene(data, name)
+    base = None
+    if path != "-":
+        base = path.parent if hasattr(path, "parent") else os.path.dirname(os.fspath(path))
+    return parse_scene(data, name, base)
 
 
 # === Bytes: at most MAX_BYTES of them === #
@@ -316,8 +319,9 @@ def string(value, where, allowed=None):
     return value
 
 
-def parse_scene(data, name="scene"):
-    """Build (scene, p0, v0, max_bounces) from the decoded JSON `data`."""
+def parse_scene(data, name="scene", base=None):
+    """Build (scene, p0, v0, max_bounces) from the decoded JSON `data`; a mesh's
+    "file" is read relative to the directory `base` (None: no files)."""
     if not isinstance(data, dict):
         raise SceneFileError(
             f"{name}: the top level must be an object with 'objects' and 'ray', got {_what(data)}"
@@ -336,7 +340,9 @@ def parse_scene(data, name="scene"):
         raise SceneFileError(
             f"{name}: 'objects' must be a non-empty list, got {_what(data['objects'])}"
         )
-    objects = [_object(item, f"{name}: objects[{k}]") for k, item in enumerate(data["objects"])]
+    objects = [
+        _object(item, f"{name}: objects[{k}]", base) for k, item in enumerate(data["objects"])
+    ]
     ray = data["ray"]
     if not isinstance(ray, dict) or set(ray) != {"p0", "v0"}:
         raise SceneFileError(
@@ -368,7 +374,7 @@ def parse_scene(data, name="scene"):
     return scene, p0, v0, max_bounces
 
 
-def _object(item, where):
+def _object(item, where, base=None):
     if not isinstance(item, dict):
         raise SceneFileError(
             f"{where} must be an object with 'type' one of {sorted(FIELDS)}, got {_what(item)}"
@@ -388,6 +394,8 @@ def _object(item, where):
             + (f"; missing {missing}" if missing else "")
             + (f"; unknown {_short(sorted(extra), 200)}" if extra else "")
         )
+    if kind == "mesh":
+        return _mesh(item, where, base)
     args = {}
     for key in sorted(given):
         value = item[key]
@@ -402,3 +410,84 @@ def _object(item, where):
             return cls(**args)
     except InputError as e:
         raise SceneFileError(f"{where}: {e}") from None
+
+
+# === Meshes: inline arrays, or a file read with trimesh (the mesh extra) === #
+
+
+def _mesh(item, where, base):
+    from .kinds import Mesh
+
+    given = set(item) - {"type"}
+    if given not in ({"vertices", "faces"}, {"file"}):
+        raise SceneFileError(
+            f"{where} (mesh) needs either 'vertices' and 'faces' or 'file', got {sorted(given)}"
+        )
+    if "file" in given:
+        vertices, faces = _mesh_file(item["file"], where, base)
+        where = f"{where}.file {display_name(item['file'])}"
+    else:
+        vertices = item["vertices"]
+        if not isinstance(vertices, list) or not vertices:
+            raise SceneFileError(
+                f"{where}.vertices must be a non-empty list of [x, y, z], got {_what(vertices)}"
+            )
+        vertices = [vector(v, f"{where}.vertices[{k}]") for k, v in enumerate(vertices)]
+        faces = item["faces"]
+        if not isinstance(faces, list) or not faces:
+            raise SceneFileError(
+                f"{where}.faces must be a non-empty list of [i, j, k], got {_what(faces)}"
+            )
+        top = len(vertices) - 1
+        for k, f in enumerate(faces):
+            if not isinstance(f, list) or len(f) != 3:
+                raise SceneFileError(
+                    f"{where}.faces[{k}] must be a list of three vertex indices, got {_what(f)}"
+                )
+        faces = [
+            [integer(i, f"{where}.faces[{k}][{m}]", 0, top) for m, i in enumerate(f)]
+            for k, f in enumerate(faces)
+        ]
+    try:
+        with np.errstate(all="ignore"):
+            return Mesh(vertices, faces)
+    except InputError as e:
+        raise SceneFileError(f"{where}: {e}") from None
+
+
+MESH_FORMATS = ("obj", "stl", "ply", "off")
+
+
+def _mesh_file(value, where, base):
+    """(vertices, faces) of a mesh file named relative to the scene file."""
+    string(value, f"{where}.file")
+    ext = os.path.splitext(value)[1].lower().lstrip(".")
+    if ext not in MESH_FORMATS:
+        raise SceneFileError(
+            f"{where}.file must name a mesh file ({', '.join(MESH_FORMATS)}), got {_short(value)}"
+        )
+    if base is None:
+        raise SceneFileError(f"{where}.file: a scene read from standard input cannot name files")
+    try:
+        import trimesh
+    except ImportError:
+        raise SceneFileError(
+            f"{where}.file: reading mesh files needs trimesh: pip install 'lesson[mesh]'"
+        ) from None
+    path = base / value if hasattr(base, "joinpath") else os.path.join(base, value)
+    label = f"{where}.file {display_name(value)}"
+    data = read_bytes(path, label)
+    import io
+    import logging
+
+    logging.getLogger("trimesh").setLevel(logging.ERROR)
+    try:
+        mesh = trimesh.load(io.BytesIO(data), file_type=ext, force="mesh", process=False)
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        faces = np.asarray(mesh.faces)
+    except Exception as e:  # trimesh raises many kinds on bad files
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise SceneFileError(f"{label}: cannot read the mesh ({_short(reason, 120)})") from None
+    if vertices.ndim != 2 or len(vertices) == 0 or faces.ndim != 2 or len(faces) == 0:
+        raise SceneFileError(f"{label}: the file holds no triangles")
+    return vertices, faces

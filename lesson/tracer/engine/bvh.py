@@ -29,7 +29,8 @@ centroids equal) halves the triangles by count.
 Traversal: near child first (by the sign of d along the node's axis), a fixed
 stack of `STACK` entries (the build caps the depth below it). The slab test is
 pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
-1 + 2 gamma(3), so that rounding cannot lose a ray through a box's face, edge
+1 + 2 gamma(3) and a few ulps of the rays' dtype
+(for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
 or corner; a zero component of d gives +-inf reciprocals and a NaN slab
 (a ray in the slab's plane) is ignored, so such rays are neither lost nor
 invented. The leaves use the watertight test of `engine.triangle` (or the
@@ -46,7 +47,13 @@ BINS, LEAF, STACK = 12, 4, 64
 MAX_DEPTH = STACK - 4
 _EPS = 2.0**-53
 GAMMA3 = 3 * _EPS / (1 - 3 * _EPS)
-WIDEN = 1 + 2 * GAMMA3
+# The slab's far t is widened by 1 + 2 gamma(3) for its own rounding (pbrt), and
+# further for the leaves' kernel, whose edge decisions round in the rays' dtype:
+# a float32 ray that the float32 kernel counts as hitting a triangle near a
+# vertex may miss that triangle's exact box by a few float32 ulps (measured:
+# 6 of 642 rays leaked through an icosphere's vertices with the float64 bound).
+WIDEN = 1 + 2 * GAMMA3 + 32 * _EPS
+WIDEN32 = 1 + 32 * 2.0**-24
 INF = float("inf")
 
 
@@ -148,13 +155,13 @@ def _recip(x):
 
 
 @jit
-def _slab(lo, hi, o, inv, t0, t1):
+def _slab(lo, hi, o, inv, t0, t1, widen):
     """The ray's t interval [t0, t1] narrowed to the slab lo <= o + t d <= hi."""
     tn = (lo - o) * inv
     tf = (hi - o) * inv
     if tn > tf:
         tn, tf = tf, tn
-    tf *= WIDEN
+    tf *= widen
     # NaN (0 * inf: the ray lies in the slab's plane) leaves the interval as it is.
     if tn > t0:
         t0 = tn
@@ -164,12 +171,12 @@ def _slab(lo, hi, o, inv, t0, t1):
 
 
 @jit
-def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best):
+def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
     """The entry t of the ray into node k's box, or inf if it misses it before t_best."""
     t0, t1 = 0.0, t_best
-    t0, t1 = _slab(nodes_lo[k, 0], nodes_hi[k, 0], ox, ix, t0, t1)
-    t0, t1 = _slab(nodes_lo[k, 1], nodes_hi[k, 1], oy, iy, t0, t1)
-    t0, t1 = _slab(nodes_lo[k, 2], nodes_hi[k, 2], oz, iz, t0, t1)
+    t0, t1 = _slab(nodes_lo[k, 0], nodes_hi[k, 0], ox, ix, t0, t1, widen)
+    t0, t1 = _slab(nodes_lo[k, 1], nodes_hi[k, 1], oy, iy, t0, t1, widen)
+    t0, t1 = _slab(nodes_lo[k, 2], nodes_hi[k, 2], oz, iz, t0, t1, widen)
     if t0 <= t1:
         return t0
     return INF
@@ -180,11 +187,12 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                 method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False):  # fmt: skip
     """(t, face) of the ray's nearest hit with 0 < t < t_max, (inf, -1) for none."""
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
+    widen = WIDEN32 if f32 else WIDEN
     t_best, f_best = t_max, -1
     stack = np.empty(STACK, dtype=np.int64)
     top = 0
     k = 0
-    if _box(nodes_lo, nodes_hi, 0, ox, oy, oz, ix, iy, iz, t_best) == INF:
+    if _box(nodes_lo, nodes_hi, 0, ox, oy, oz, ix, iy, iz, t_best, widen) == INF:
         return INF, -1
     while True:
         count = nodes_info[k, 1]
@@ -206,8 +214,8 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
             d = dx if axis == 0 else (dy if axis == 1 else dz)
             if d < 0:
                 near, far = far, near
-            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, t_best)
-            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, t_best)
+            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, t_best, widen)
+            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, t_best, widen)
             if tn != INF and tf != INF:
                 stack[top] = far
                 top += 1
@@ -224,7 +232,7 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
         while top > 0:
             top -= 1
             k = stack[top]
-            if _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best) != INF:
+            if _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen) != INF:
                 found = True
                 break
         if not found:

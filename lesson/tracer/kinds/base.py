@@ -41,6 +41,7 @@ class Surface:
     fields, optional, vectors, nullable = (), (), (), ()
     stacked = ()
     slow = ()  # methods the report times on a tenth of the rays
+    report = True  # measured by the numerics report (a mesh is, through its triangles)
     glass = None
     # The report's case: its decision, the values it measures, the answer's
     # direction is computed by the report (so it needs no check of being unit).

@@ -59,7 +59,9 @@ class Mesh(Surface):
     kind = "mesh"
     METHODS, default, textbook = triangle.METHODS, "watertight", "solve"
     slow = ("solve",)
-    fields, optional = ("vertices", "faces"), ("method",)
+    report = False  # the report measures its faces as the triangle kind
+    # A scene file gives "vertices" and "faces", or a "file" (lesson.tracer.scenefile).
+    fields, optional = (), ("vertices", "faces", "file")
     stacked = ()
 
     def __init__(self, vertices, faces, method="watertight"):
@@ -314,6 +316,9 @@ def _ids(b):
 
 def _faces(faces, nv):
     try:
+        flat = np.asarray(faces, dtype=object).ravel()
+        if any(isinstance(x, (bool, np.bool_, float, np.floating)) for x in flat):
+            raise _validate.InputError(f"faces must be integers of shape (F, 3), got {faces!r}")
         raw = np.asarray(faces)
     except (TypeError, ValueError):
         raise _validate.InputError(

@@ -1,0 +1,354 @@
+"""Triangle meshes: the scalar kernels against numpy, the BVH against brute force,
+no seam leaks on a closed mesh, scene files and validation. No timings here."""
+
+import json
+
+import numpy as np
+import pytest
+
+import lesson
+from lesson import InputError, Mesh
+from lesson.numerics import catalogue
+from lesson.numerics.reference import trace as exact_trace
+from lesson.tracer.engine import bvh
+from lesson.tracer.engine import triangle as scalar
+from lesson.tracer.kinds import mesh as mesh_kind
+from lesson.tracer.scenefile import SceneFileError, load_scene, parse_scene
+from lesson.triangle import METHODS, triangle_hits
+
+DTYPES = (np.float64, np.float32)
+
+
+def _scalar(method, p0, v0, q, dtype):
+    f = lambda x: [float(c) for c in np.ravel(x)]  # noqa: E731
+    return scalar.triangle_tuv(
+        scalar.METHOD_IDS[method], *f(p0), *f(v0), *f(q), dtype == np.float32
+    )
+
+
+def _ulps(a, b, dtype):
+    return abs(float(a) - float(b)) / float(np.spacing(dtype(abs(float(b)))))
+
+
+def _cases():
+    for case in catalogue.CASES:
+        if case.kind == "triangle":
+            x = case.inputs
+            yield case.name, x["p0"], x["v0"], np.array([x["q1"], x["q2"], x["q3"]])
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("method", ("watertight", "moller-trumbore"))
+def test_scalar_kernel_matches_numpy_on_the_catalogue_and_random(method, dtype):
+    rng = np.random.default_rng(5)
+    inputs = [(p0, v0, q) for _, p0, v0, q in _cases()]
+    for _ in range(400):
+        p0, v0 = rng.normal(size=(2, 3))
+        q = rng.normal(size=(3, 3))
+        if rng.random() < 0.5:  # aim at a vertex or an edge's midpoint
+            v0 = (q[0] + rng.integers(0, 2) * 0.5 * (q[1] - q[0])) - p0
+        inputs.append((p0, v0, q))
+    for p0, v0, q in inputs:
+        p0, v0, q = (np.asarray(x, dtype=np.float64).astype(dtype) for x in (p0, v0, q))
+        t, t2, t3 = (float(x) for x in triangle_hits(p0, v0, q[0], q[1], q[2], method))
+        ts, s2, s3 = _scalar(method, p0, v0, q, dtype)
+        assert np.isfinite(ts) == np.isfinite(t), (p0, v0, q)
+        if np.isfinite(t):
+            assert _ulps(ts, t, dtype) <= 4
+            assert _ulps(s2, t2, dtype) <= 4 or abs(s2 - t2) < 1e-300
+            assert _ulps(s3, t3, dtype) <= 4 or abs(s3 - t3) < 1e-300
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_scalar_solve_matches_numpy_away_from_the_edges(dtype):
+    # LU written out against LAPACK: the same decisions where rounding cannot
+    # decide them, and t close (solve is ill-conditioned for grazing rays).
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        p0, v0 = rng.normal(size=(2, 3)).astype(dtype)
+        q = rng.normal(size=(3, 3)).astype(dtype)
+        t, t2, t3 = (float(x) for x in triangle_hits(p0, v0, q[0], q[1], q[2], "solve"))
+        ts = _scalar("solve", p0, v0, q, dtype)[0]
+        assert np.isfinite(ts) == np.isfinite(t)
+        if np.isfinite(t):
+            assert ts == pytest.approx(t, rel=1e-9 if dtype == np.float64 else 1e-3)
+
+
+def test_scalar_kernel_over_the_float_range():
+    q = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
+    for s in (1e-300, 1e-150, 1.0, 1e150, 1e300):
+        p0, v0 = np.array([0.25, 0.25, 1.0]) * s, np.array([0.0, 0.0, -1.0])
+        for method in METHODS:
+            t = float(triangle_hits(p0, v0, *(q * s), method)[0])
+            ts = _scalar(method, p0, v0, q * s, np.float64)[0]
+            assert np.isfinite(ts) == np.isfinite(t)
+            if np.isfinite(t):
+                assert _ulps(ts, t, np.float64) <= 4
+
+
+def _random_mesh(rng, faces):
+    c = rng.uniform(-1, 1, size=(faces, 1, 3))
+    q = c + 0.15 * rng.normal(size=(faces, 3, 3))
+    return q.reshape(-1, 3), np.arange(3 * faces).reshape(-1, 3)
+
+
+@pytest.mark.parametrize("faces", (1, 7, 60, 300))
+def test_bvh_matches_brute_force(faces):
+    rng = np.random.default_rng(faces)
+    vertices, f = _random_mesh(rng, faces)
+    q = [np.ascontiguousarray(vertices[f[:, k]]) for k in range(3)]
+    tree = bvh.build(*q)
+    n = 1500
+    o = rng.normal(size=(n, 3)) * 2
+    d = rng.uniform(-1, 1, size=(n, 3)) - 0.3 * o
+    d[:100, 0] = 0  # rays in the planes of box faces: zero components
+    d[100:150, :2] = 0
+    tm, skip = np.full(n, np.inf), np.full(n, -1)
+    for method in METHODS:
+        mid = scalar.METHOD_IDS[method]
+        t1, f1 = bvh.nearest_many(*tree.arrays(), mid, o, d, tm, skip)
+        t2, f2 = bvh.brute_many(*q, mid, o, d, tm, skip)
+        np.testing.assert_array_equal(t1, t2)
+        np.testing.assert_array_equal(f1, f2)
+        assert faces < 60 or np.isfinite(t1).sum() > n // 20
+        if method == "solve":
+            continue  # LAPACK and the written-out LU round differently
+        # ... and the numpy brute force of the kind (no numba needed).
+        mesh = Mesh(vertices, f, method=method)
+        t3, k3 = mesh._brute_numpy(o, d, method, skip, tm)
+        np.testing.assert_array_equal(t3, t2)
+        np.testing.assert_array_equal(k3, f2)
+
+
+def _icosphere(subdivisions=2):
+    t = (1 + 5**0.5) / 2
+    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]  # fmt: skip
+    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]  # fmt: skip
+    v = [np.array(x, float) / np.linalg.norm(x) for x in v]
+    for _ in range(subdivisions):
+        mid, out = {}, []
+
+        def middle(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                m = v[a] + v[b]
+                v.append(m / np.linalg.norm(m))
+                mid[key] = len(v) - 1
+            return mid[key]
+
+        for a, b, c in f:
+            ab, bc, ca = middle(a, b), middle(b, c), middle(c, a)
+            out += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+        f = out
+    return np.array(v), np.array(f)
+
+
+def _rotation(seed):
+    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    return q
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("shape", ("octahedron", "icosphere"))
+def test_no_seam_leaks_on_a_closed_mesh(shape, dtype):
+    if shape == "octahedron":
+        v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]])
+        f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
+                      [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])  # fmt: skip
+    else:
+        v, f = _icosphere(2)  # 320 faces: the BVH
+    v = v @ _rotation(3).T + [0.3, -0.2, 0.1]  # general position
+    mesh = Mesh(v.astype(dtype).astype(np.float64), f)
+    rng = np.random.default_rng(0)
+    edges = np.unique(
+        np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), 1), axis=0
+    )
+    s = rng.uniform(0.02, 0.98, size=(len(edges), 1))
+    aims = [
+        mesh.vertices[edges[:, 0]] + s * (mesh.vertices[edges[:, 1]] - mesh.vertices[edges[:, 0]])
+    ]
+    aims.append(mesh.vertices)  # every vertex
+    aim = np.concatenate(aims).astype(dtype)
+    for seed in range(3):
+        # From outside (nearly radial, so that every ray crosses the surface rather
+        # than grazing a vertex or a silhouette edge) and from inside points.
+        r = np.random.default_rng(seed)
+        centre = mesh.vertices.mean(axis=0)
+        p_out = centre + 3 * (aim - centre) + 0.1 * r.normal(size=aim.shape)
+        p_in = centre + 0.2 * r.normal(size=aim.shape)
+        for p0 in (p_out, p_in):
+            p0 = p0.astype(dtype)
+            d = (aim - p0).astype(dtype)
+            t, face = mesh.nearest(p0, d)
+            assert np.all(face >= 0), f"{np.sum(face < 0)} leaks of {len(face)}"
+    if len(mesh) >= mesh_kind.BVH_MIN_FACES:
+        # The same rays through the BVH and brute force (the compiled kernels).
+        tree = mesh.bvh()
+        o = np.ascontiguousarray(p_out, dtype=np.float64)
+        dd = np.ascontiguousarray(aim - p_out, dtype=np.float64)
+        n = len(o)
+        tb, fb = bvh.nearest_many(*tree.arrays(), 2, o, dd, np.full(n, np.inf), np.full(n, -1))
+        assert np.all(fb >= 0)
+
+
+def test_catalogue_seams_as_meshes():
+    for seam in catalogue.SEAMS:
+        tri = seam.triangles
+        v = tri.reshape(-1, 3)
+        # Shared vertices as one: a vertex of two triangles is the same row.
+        uniq, inverse = np.unique(v, axis=0, return_inverse=True)
+        mesh = Mesh(uniq, inverse.reshape(-1, 3))
+        for dtype in DTYPES:
+            p0, v0 = seam.rays(200, dtype=dtype)
+            t, face = mesh.nearest(p0, v0)
+            assert np.all(face >= 0), seam.name
+
+
+def test_hit_reports_the_face_and_repr():
+    m = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    hit = m.intersect([0.75, 0.75, 1], [0, 0, -1])
+    assert hit.face == 1 and "face=1" in repr(hit)
+    assert m.intersect([5, 5, 1], [0, 0, -1]) is None
+    # Other kinds keep their repr (no face).
+    assert "face" not in repr(lesson.intersect_triangle([0.2, 0.3, 1], [0, 0, -1], [0, 0, 0], [1, 0, 0], [0, 1, 0]))  # fmt: skip
+    assert lesson.intersect_plane([0, 0, 2], [0, 0, -1], [0, 0, 1]).face is None
+
+
+def test_scene_with_a_mesh_matches_the_exact_reference():
+    v, f = _icosphere(1)
+    inner = Mesh(v * 2.0, f)  # a closed mirror: a ray inside stays inside
+    scene = lesson.Scene([inner])
+    path = scene.trace([0.1, 0.2, -0.05], [0.3, -0.5, 0.8], max_bounces=6)
+    assert len(path) == 6 and np.all(np.linalg.norm(path.points, axis=1) <= 2.0 + 1e-12)
+    pts, dirs, hits = exact_trace([inner], [0.1, 0.2, -0.05], [0.3, -0.5, 0.8], 6)
+    np.testing.assert_allclose(path.points, np.array(pts, dtype=float), atol=1e-12)
+    # A mesh and a triangle of the same face give the same path.
+    tri = lesson.Triangle([0, 0, 0], [1, 0, 0], [0, 1, 0])
+    one = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    a = lesson.Scene([tri]).trace([0.2, 0.3, 1], [0.1, 0, -1])
+    b = lesson.Scene([one]).trace([0.2, 0.3, 1], [0.1, 0, -1])
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.directions, b.directions)
+
+
+def test_exact_case():
+    r = Mesh.exact_case([0.75, 0.75, 1.0], [0.0, 0.0, -1.0],
+                        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])  # fmt: skip
+    assert r["hit"] and r["face"] == 1 and r["t"] == 1
+
+
+# === Validation === #
+
+
+@pytest.mark.parametrize(
+    "vertices, faces, word",
+    [
+        ([[0, 0, 0], [1, 0, 0]], [[0, 1, 2]], "faces must index"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, -1]], "faces must index"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2.0]], "faces must be integers"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, True]], "faces must be integers"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1]], "faces must have shape"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [], "faces must have shape"),
+        ([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], "nonzero area"),
+        ([[0, 0, 0], [1, 0, np.nan], [0, 1, 0]], [[0, 1, 2]], "vertices must be finite"),
+        ([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], "vertices must have shape"),
+        ([], [[0, 1, 2]], "vertices must have shape"),
+        ([[0, 0, 1j], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], "vertices must be real"),
+        ("abc", [[0, 1, 2]], "vertices must"),
+    ],
+)
+def test_validation(vertices, faces, word):
+    with pytest.raises(InputError, match=word):
+        Mesh(vertices, faces)
+
+
+def test_degenerate_faces_are_skipped_and_faces_keep_their_numbers():
+    m = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], [[0, 1, 3], [0, 1, 2]])
+    assert m.skipped.tolist() == [0] and len(m) == 1
+    assert m.intersect([0.2, 0.2, 1], [0, 0, -1]).face == 1
+    with pytest.raises(InputError, match="method"):
+        Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], method="fast")
+
+
+# === Scene files === #
+
+
+def _scene(obj):
+    return {"objects": [obj], "ray": {"p0": [0.2, 0.2, 1], "v0": [0, 0, -1]}}
+
+
+def test_scene_file_inline_mesh():
+    scene, p0, v0, _ = parse_scene(
+        _scene(
+            {"type": "mesh", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "faces": [[0, 1, 2]]}
+        )
+    )
+    assert isinstance(scene.objects[0], Mesh)
+    assert scene.trace(p0, v0).points.tolist() == [[0.2, 0.2, 0.0]]
+
+
+def test_scene_file_with_an_obj(tmp_path):
+    pytest.importorskip("trimesh")
+    from importlib.resources import files
+
+    scene, p0, v0, b = load_scene(files("lesson") / "examples" / "octahedron.json")
+    assert len(scene.objects[0]) == 8
+    assert len(scene.trace(p0, v0, b)) >= 1
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": "sub/t.obj"})))
+    scene, p0, v0, _ = load_scene(str(tmp_path / "s.json"))
+    assert scene.trace(p0, v0).points.tolist() == [[0.2, 0.2, 0.0]]
+
+
+@pytest.mark.parametrize(
+    "obj, word",
+    [
+        ({"type": "mesh"}, "needs either"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]]}, "needs either"),
+        ({"type": "mesh", "file": "a.obj", "faces": [[0, 1, 2]]}, "needs either"),
+        ({"type": "mesh", "vertices": [], "faces": [[0, 1, 2]]}, "vertices must be a non-empty"),
+        ({"type": "mesh", "vertices": [[0, 0]], "faces": [[0, 0, 0]]}, r"vertices\[0\] must be"),
+        ({"type": "mesh", "vertices": [[0, 0, "x"]], "faces": [[0, 0, 0]]}, "must be a number"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]], "faces": [[0, 0, 1]]}, "integer from 0 to 0"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]], "faces": [[0, 0, 0.0]]}, "must be an integer"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]], "faces": [[0, 0]]}, "three vertex indices"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]], "faces": {}}, "faces must be a non-empty"),
+        ({"type": "mesh", "vertices": [[0, 0, 0]], "faces": [[0, 0, 0]]}, "nonzero area"),
+        ({"type": "mesh", "file": 3}, "must be a string"),
+        ({"type": "mesh", "file": "a.exe"}, "must name a mesh file"),
+        ({"type": "mesh", "file": "a.obj"}, "cannot name files|cannot read"),
+    ],
+)
+def test_scene_file_bad_mesh_one_line(obj, word):
+    with pytest.raises(SceneFileError, match=word) as e:
+        parse_scene(_scene(obj), "s.json")
+    assert "\n" not in str(e.value)
+
+
+def test_scene_file_bad_mesh_files(tmp_path):
+    pytest.importorskip("trimesh")
+    (tmp_path / "bad.obj").write_text("this is not an obj\n")
+    (tmp_path / "flat.obj").write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
+    (tmp_path / "dir.obj").mkdir()
+    for name in ("missing.obj", "bad.obj", "flat.obj", "dir.obj"):
+        (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": name})))
+        with pytest.raises(SceneFileError) as e:
+            load_scene(str(tmp_path / "s.json"))
+        assert "\n" not in str(e.value) and name in str(e.value)
+
+
+def test_draw():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ax = plt.figure().add_subplot(projection="3d")
+    v, f = _icosphere(0)
+    assert Mesh(v, f).draw(ax, "tab:blue", label="ico").shape == (12, 3)
+    plt.close("all")
