@@ -131,7 +131,7 @@ def _icosphere(subdivisions=2):
     for _ in range(subdivisions):
         mid, out = {}, []
 
-        def middle(a, b):
+        def middle(a, b, mid=mid):
             key = (min(a, b), max(a, b))
             if key not in mid:
                 m = v[a] + v[b]

@@ -39,11 +39,14 @@ from ..._vec import cross, differences, max_abs, unit
 from .base import Surface
 from .triangle import _inside
 
-# The crossover (benchmarks/mesh_crossover.py, this 2-core machine, 2e3 rays):
-# compiled: brute force wins up to ~8 faces, the BVH from 16 on;
-# numpy: chunked brute force wins below ~64 faces, the Python BVH above.
-BVH_MIN_FACES = 12
-BVH_MIN_FACES_PYTHON = 64
+# The crossover (benchmarks/mesh_crossover.py, this shared 2-core machine, 2e3
+# random rays at random soups, Mrays/s): compiled, the BVH wins from 2 faces on
+# (7.3 vs 2.9 at 2 faces, 3.0 vs 0.44 at 16, 0.92 vs 0.007 at 1024: its root box
+# alone culls the rays that miss); without numba, the BVH run as Python passes the
+# chunked numpy brute force between 4 and 8 faces (0.32 vs 0.33 at 4, 0.29 vs
+# 0.18 at 8, 0.19 vs 0.002 at 1024).
+BVH_MIN_FACES = 2
+BVH_MIN_FACES_PYTHON = 8
 CHUNK = 16384  # ray-face pairs per numpy chunk
 SPAWN_ULPS = 16  # as lesson.tracer.scene.SPAWN_ULPS (kinds sit below the scene)
 
