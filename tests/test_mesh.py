@@ -352,3 +352,43 @@ def test_draw():
     v, f = _icosphere(0)
     assert Mesh(v, f).draw(ax, "tab:blue", label="ico").shape == (12, 3)
     plt.close("all")
+
+
+def test_a_mesh_traces_as_its_faces_as_triangles():
+    v, f = _icosphere(1)
+    v = v @ _rotation(1).T * 2
+    mesh = Mesh(v, f)
+    tris = [lesson.Triangle(*v[face]) for face in f]
+    rng = np.random.default_rng(2)
+    o = 0.5 * rng.normal(size=(200, 3))
+    d = rng.normal(size=(200, 3))
+    a = lesson.Scene([mesh]).trace_many(o, d, max_bounces=8)
+    b = lesson.Scene(tris).trace_many(o, d, max_bounces=8)
+    np.testing.assert_array_equal(a.count, b.count)
+    np.testing.assert_allclose(a.points, b.points, rtol=0, atol=1e-12)
+    # The face hit first is the number of the triangle hit first.
+    for k in range(20):
+        assert mesh.intersect(o[k], d[k]).face == b.hits[k, 0]
+
+
+def test_faces_hit_and_float32_vertices():
+    v, f = _icosphere(1)
+    v = v @ _rotation(4).T + [0.1, 0.2, 0.3]  # not float32 numbers
+    mesh = Mesh(v, f)
+    rng = np.random.default_rng(3)
+    o = (0.3 * rng.normal(size=(300, 3))).astype(np.float32)
+    d = rng.normal(size=(300, 3)).astype(np.float32)
+    t, k = mesh._nearest(o, d, "watertight")
+    tn, kn = mesh._brute_numpy(o, d, "watertight", np.full(300, -1), np.full(300, np.inf))
+    assert t.dtype == np.float32
+    np.testing.assert_array_equal(t, tn)
+    np.testing.assert_array_equal(k, kn)
+    face = Mesh.faces_hit(o, d, t, Mesh.stack([mesh]), np.zeros(300, dtype=int), "watertight")
+    np.testing.assert_array_equal(face, mesh.face_index[kn])
+
+
+def test_glass_meshes_are_refused():
+    with pytest.raises(InputError, match="glass"):
+        Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], glass=1.5)
+    with pytest.raises(SceneFileError, match="unknown"):
+        parse_scene(_scene({"type": "mesh", "file": "a.obj", "glass": 1.5}))

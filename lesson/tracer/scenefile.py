@@ -89,9 +89,11 @@ def load_scene(path):
     """
     name = "<stdin>" if path == "-" else display_name(path)
     data = decode(read_bytes(path, name), name)
-    base = None
-    if path != "-":
-        base = path.parent if hasattr(path, "parent") else os.path.dirname(os.fspath(path))
+    base = None  # where a mesh's "file" is looked for: the scene file's directory
+    if hasattr(path, "parent"):
+        base = path.parent
+    elif isinstance(path, (str, bytes, os.PathLike)) and path != "-":
+        base = os.path.dirname(os.fsdecode(path))
     return parse_scene(data, name, base)
 
 

@@ -67,7 +67,11 @@ class Mesh(Surface):
     fields, optional = (), ("vertices", "faces", "file")
     stacked = ()
 
-    def __init__(self, vertices, faces, method="watertight"):
+    def __init__(self, vertices, faces, method="watertight", glass=None):
+        if glass is not None:
+            raise _validate.InputError(
+                f"glass must be None: glass meshes are not built yet (a mesh is a mirror), got {glass!r}"
+            )
         v = _validate.real_array(vertices, "vertices", np.float64, "numbers of shape (V, 3)")
         if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
             raise _validate.InputError(f"vertices must have shape (V, 3), V >= 1, got {v.shape}")
@@ -87,7 +91,7 @@ class Mesh(Surface):
         n = n[ok]
         self.normals = unit(n)
         self.method = self._method(method)
-        self._bvh = None
+        self._bvh = {}
         self._cast = {}
 
     def __len__(self):
@@ -121,13 +125,15 @@ class Mesh(Surface):
 
     # === Nearest faces: (t, k) with k an index into the kept faces === #
 
-    def bvh(self):
-        """The mesh's BVH (`lesson.tracer.engine.bvh.BVH`), built on first use."""
-        if self._bvh is None:
+    def bvh(self, dtype=np.float64):
+        """The mesh's BVH (`lesson.tracer.engine.bvh.BVH`) over its vertices rounded to
+        `dtype` (float32 rays meet the float32 mesh, as in numpy), built on first use."""
+        dtype = np.dtype(dtype)
+        if dtype not in self._bvh:
             from ..engine import bvh
 
-            self._bvh = bvh.build(self.q1, self.q2, self.q3)
-        return self._bvh
+            self._bvh[dtype] = bvh.build(*self._q64(dtype))
+        return self._bvh[dtype]
 
     def nearest(self, o, d, method=None, skip=None):
         """(t, face) of rays o, d (N, 3) at this mesh: t +inf and face -1 for a miss;
@@ -153,17 +159,28 @@ class Mesh(Surface):
             mid, f32 = kernel.METHOD_IDS[method], dtype == np.float32
             o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
             if big:
-                t, k = bvh.nearest_many(*self.bvh().arrays()[:6], _ids(self.bvh()), mid, o64, d64, t_max, skip, f32)  # fmt: skip
+                tree = self.bvh(dtype).arrays()
+                t, k = bvh.nearest_many(*tree, mid, o64, d64, t_max, skip, f32)
             else:
-                q = self._q(np.float64)
-                t, k = bvh.brute_many(*q, mid, o64, d64, t_max, skip, f32)
+                t, k = bvh.brute_many(*self._q64(dtype), mid, o64, d64, t_max, skip, f32)
             return t.astype(dtype), k
         return self._brute_numpy(o, d, method, skip, t_max)
 
     def _q(self, dtype):
+        """The faces' vertices in `dtype` (float32 rays meet the mesh rounded to float32)."""
+        dtype = np.dtype(dtype)
         if dtype not in self._cast:
             self._cast[dtype] = tuple(q.astype(dtype) for q in (self.q1, self.q2, self.q3))
         return self._cast[dtype]
+
+    def _q64(self, dtype):
+        """`_q(dtype)` held in float64 arrays, for the compiled kernels."""
+        key = ("64", np.dtype(dtype))
+        if key not in self._cast:
+            self._cast[key] = tuple(
+                np.ascontiguousarray(q, dtype=np.float64) for q in self._q(dtype)
+            )
+        return self._cast[key]
 
     def _brute_numpy(self, o, d, method, skip, t_max, near_t=None, delta=None):
         """Chunks of rays x faces through `lesson.triangle.triangle_hits`: the nearest t
@@ -220,11 +237,19 @@ class Mesh(Surface):
         meshes = arrays[0]
         point = o + t[:, None] * d
         normal = np.empty_like(o)
-        for jj in np.unique(j):
-            rows = np.flatnonzero(j == jj)
-            k = meshes[jj]._faces_at(o[rows], d[rows], t[rows], method)
+        for jj, rows, k in _faces_hit(o, d, t, meshes, j, method):
             normal[rows] = meshes[jj].normals[k]
         return point, normal
+
+    @staticmethod
+    def faces_hit(o, d, t, arrays, j, method):
+        """The face (numbered as given) that each ray o + t d hit on mesh j of the group:
+        what a tracer records per event (the lowest face whose t is that t)."""
+        meshes = arrays[0]
+        face = np.full(len(o), -1)
+        for jj, rows, k in _faces_hit(o, d, t, meshes, j, method):
+            face[rows] = meshes[jj].face_index[k]
+        return face
 
     @staticmethod
     def again(p1, d, arrays, cols, inward, method):
@@ -300,6 +325,12 @@ class Mesh(Surface):
         return self.vertices
 
 
+def _faces_hit(o, d, t, meshes, j, method):
+    for jj in np.unique(j):
+        rows = np.flatnonzero(j == jj)
+        yield jj, rows, meshes[jj]._faces_at(o[rows], d[rows], t[rows], method)
+
+
 class _Meshes(tuple):
     """A group's meshes, standing in for its stacked arrays (`astype` keeps them)."""
 
@@ -311,10 +342,6 @@ def _plane_distance(p, q1, normals):
     """|(p - q1) . n| of points p (N, 3) from the planes of faces (q1, n) (M, 3): (N, M)."""
     p = p.astype(np.float64)
     return np.abs(p @ normals.T - np.sum(q1 * normals, axis=1))
-
-
-def _ids(b):
-    return b.arrays()[6]
 
 
 def _faces(faces, nv):
