@@ -16,6 +16,17 @@
 "methods", "spawn" and "description" (a string) are optional. Every mistake
 raises `SceneFileError`, one line naming the file and the field.
 
+A mirror mesh (`lesson.Mesh`) is given inline or as a file:
+
+    {"type": "mesh", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "faces": [[0, 1, 2]]}
+    {"type": "mesh", "file": "octahedron.obj"}
+
+"faces" are lists of three integer indices into "vertices" (from 0). "file"
+(OBJ, STL, PLY or OFF, by its extension) is relative to the scene file's
+directory, read within the same size limit as the scene, and parsed by
+trimesh (the `mesh` extra; without it, a one-line error naming the extra). A
+scene read from standard input cannot name files.
+
 What is accepted, and what is refused:
 
 - Text: UTF-8, with or without a byte order mark, or UTF-16 / UTF-32 with a

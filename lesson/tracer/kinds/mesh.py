@@ -22,13 +22,20 @@ not grow with the number of faces), or, from `BVH_MIN_FACES_PYTHON` faces,
 the same BVH traversal run as Python, one ray at a time. The thresholds come
 from benchmarks/mesh_crossover.py (see there).
 
-The tracer's contract (see `lesson.tracer.kinds.base`): `roots` gives each
-ray's nearest t at each mesh, `surface` the point and the normal of the face
-hit (the face is found again as the lowest face whose t is exactly that t),
-`again` the nearest t of a ray that has just left the mesh, measured from its
-hit point p1 and skipping the faces whose plane passes within the scene's
-spawn delta of p1 (the face just left and, at a seam, its neighbours).
-`nearest(o, d, method, skip=None)` gives (t, face) for the compiled tracer.
+The tracer's contract (see `lesson.tracer.kinds.base`)
+------------------------------------------------------
+A group's `stack` is one tuple of its meshes (`arrays[0]`, with an `astype`
+that keeps them). `roots` gives each ray's nearest t at each mesh (N, M);
+`surface` the point and the normal of the face hit, the face found again as
+the one whose t is exactly that t (the same kernel on the same numbers);
+`faces_hit(o, d, t, arrays, j, method)` that face, numbered as given, for a
+tracer to record per event. `again(p1, d, ...)`: a ray that has just left a
+mesh meets it again (a mesh is not flat): its nearest t from p1, skipping the
+faces whose plane passes within the spawn delta of p1 (the face just left
+and, at a seam, its neighbours; the scene's "exclude" mode has the same
+limit: surfaces closer than delta). A tracer that keeps each ray's face
+should instead call `nearest(o, d, method, skip=face)` from the backed-up
+origin, or `lesson.tracer.engine.bvh.bvh_nearest(..., skip_face)` per ray.
 """
 
 import numpy as np
@@ -203,10 +210,10 @@ class Mesh(Surface):
                 if delta is not None:
                     dist = _plane_distance(o[r], self.q1[c], self.normals[c])
                     tc = np.where(dist <= delta[r, None], np.inf, tc)
-                score = tc if near_t is None else np.abs(tc - near_t[r, None])
+                score = tc if near_t is None else _gap(tc, near_t[r, None])
                 j = np.argmin(score, axis=1)
                 sj = score[np.arange(len(tc)), j]
-                best = t if near_t is None else np.abs(t - near_t)
+                best = t if near_t is None else _gap(t, near_t)
                 better = sj < best[r]
                 t[r] = np.where(better, tc[np.arange(len(tc)), j], t[r])
                 k[r] = np.where(better, faces[j], k[r])
@@ -336,6 +343,12 @@ class _Meshes(tuple):
 
     def astype(self, dtype):
         return self
+
+
+def _gap(t, target):
+    """|t - target| where t is a hit, +inf where it is none (no inf - inf)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(t), np.abs(t - target), np.inf)
 
 
 def _plane_distance(p, q1, normals):
