@@ -392,3 +392,16 @@ def test_glass_meshes_are_refused():
         Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], glass=1.5)
     with pytest.raises(SceneFileError, match="unknown"):
         parse_scene(_scene({"type": "mesh", "file": "a.obj", "glass": 1.5}))
+
+
+def test_packed_bvhs_answer_as_each_alone():
+    rng = np.random.default_rng(8)
+    meshes = [Mesh(*_random_mesh(rng, f)) for f in (1, 9, 40)]
+    packed, roots = bvh.pack([m.bvh() for m in meshes])
+    o = rng.normal(size=(300, 3)) * 2
+    d = rng.uniform(-1, 1, size=(300, 3)) - 0.3 * o
+    for j, m in enumerate(meshes):
+        t, k = m._nearest(o, d, "watertight")
+        for i in range(0, 300, 7):
+            ti, ki = bvh.bvh_nearest(*packed.arrays(), 2, *o[i], *d[i], np.inf, -1, False, roots[j])
+            assert (ti, ki) == (t[i], k[i])

@@ -1,12 +1,18 @@
 """A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
 
     bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False) -> (t, face)
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False,
+                root=0) -> (t, face)
 
-The nearest hit 0 < t < t_max of the ray o + t d among the triangles, and its
-face (the index into the mesh's faces); (inf, -1) for none. `skip_face` is a
-face never hit (the one the ray just left: a flat face is never met again),
--1 for none. Equal t: the lower face wins, as in brute force.
+The nearest hit 0 < t < t_max of the ray o + t d among the triangles of the
+tree whose root node is `root`, and its face; (inf, -1) for none. `skip_face`
+is a face never hit (the one the ray just left: a flat face is never met
+again), -1 for none. Equal t: the lower face wins, as in brute force. Faces
+are the mesh's kept faces, 0 to len(mesh) - 1 (`Mesh.face_index` maps them to
+the faces as given, which skip degenerate ones); the arrays are
+`Mesh.bvh(dtype).arrays()`, or for several meshes in one set of arrays
+`pack([mesh.bvh(dtype) for mesh in meshes])` -> (BVH, roots), mesh j's tree
+starting at node roots[j].
 `nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32)` -> (t (N,), face (N,))
 loops it over rays. Both numba-compiled when numba is present (see
 `lesson.tracer.engine.triangle`), else plain Python.
@@ -80,6 +86,27 @@ class BVH:
 
     def __len__(self):
         return len(self.nodes_info)
+
+
+def pack(trees):
+    """Several BVHs in one set of arrays: (BVH, roots (M,) int64), tree j from node roots[j].
+
+    Child and leaf indices are shifted to the packed arrays; faces stay each
+    mesh's own (a traversal from roots[j] sees only mesh j)."""
+    roots, node0, tri0 = [], 0, 0
+    infos = []
+    for t in trees:
+        info = t.nodes_info.copy()
+        leaf = info[:, 1] > 0
+        info[:, 0] += np.where(leaf, tri0, node0)
+        infos.append(info)
+        roots.append(node0)
+        node0 += len(t.nodes_info)
+        tri0 += len(t.tri_face)
+    cat = [np.concatenate([getattr(t, name) for t in trees]) for name in
+           ("nodes_lo", "nodes_hi", "tri_q1", "tri_q2", "tri_q3", "tri_face")]  # fmt: skip
+    packed = BVH(cat[0], cat[1], np.concatenate(infos), *cat[2:])
+    return packed, np.array(roots, dtype=np.int64)
 
 
 def build(q1, q2, q3):
@@ -184,15 +211,15 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
 
 @jit
 def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False):  # fmt: skip
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False, root=0):  # fmt: skip
     """(t, face) of the ray's nearest hit with 0 < t < t_max, (inf, -1) for none."""
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
     widen = WIDEN32 if f32 else WIDEN
     t_best, f_best = t_max, -1
     stack = np.empty(STACK, dtype=np.int64)
     top = 0
-    k = 0
-    if _box(nodes_lo, nodes_hi, 0, ox, oy, oz, ix, iy, iz, t_best, widen) == INF:
+    k = root
+    if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, t_best, widen) == INF:
         return INF, -1
     while True:
         count = nodes_info[k, 1]
@@ -278,4 +305,4 @@ def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False):
     return t, face
 
 
-__all__ = ["BVH", "COMPILED", "bvh_nearest", "brute_many", "build", "nearest_many"]
+__all__ = ["BVH", "COMPILED", "brute_many", "build", "bvh_nearest", "nearest_many", "pack"]
