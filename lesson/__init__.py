@@ -16,11 +16,14 @@ from .reflectance import fresnel, schlick
 from .reflection import reflect
 from .refraction import refract
 from .sphere import intersect_sphere
+from .tracer.camera import Camera
+from .tracer.render import render
 from .tracer.scene import Path, Paths, Scene
 from .tracer.surfaces import Plane, Sphere, Triangle
 from .triangle import intersect_triangle
 
 __all__ = [
+    "Camera",
     "Hit",
     "InputError",
     "Path",
@@ -35,6 +38,7 @@ __all__ = [
     "intersect_triangle",
     "reflect",
     "refract",
+    "render",
     "schlick",
 ]
 __version__ = "0.1.0"

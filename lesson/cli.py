@@ -1,15 +1,21 @@
-"""The command line: `python -m lesson trace SCENE.json` and `python -m lesson report`.
+"""The command line: `python -m lesson trace SCENE.json`, `render` and `report`.
 
     python -m lesson trace examples/exercise4.json            # the table, 4 decimals
     python -m lesson trace examples/exercise4.json --json     # machine-readable
     python -m lesson trace exercise6                          # a scene shipped with lesson
     python -m lesson trace - < scene.json                     # the scene on standard input
+    python -m lesson render exercise6 --out picture.png       # a picture of the scene
     python -m lesson report --quick                           # error against run time
 
 Bad input (a malformed scene file, a zero direction, an option out of range)
 is one line on stderr naming the file or the option, and exit status 2; see
 `lesson.tracer.scenefile` for what a scene file may hold (at most 10 MiB, max_bounces
 at most 100000). `--digits` is 0 to 17, `--max-bounces` 0 to 100000.
+
+`render` writes a PNG (it needs matplotlib: `pip install "lesson[plot]"`);
+`--size WxH` is 1 to 4096 each way, `--camera` six numbers (the eye, then the
+point looked at), `--samples` 1 to 16 (k x k rays per pixel); all checked, and
+--out too, before anything is rendered.
 
 The report needs mpmath; without it, it says so in one line,
 `error: the report needs mpmath: pip install "lesson[report]"`, exit status 2.
@@ -94,6 +100,7 @@ def build_parser():
     )
     report = sub.add_parser("report", help="error against run time of every method")
     report_arguments(report)
+    render_arguments(sub.add_parser("render", help="render a picture of a scene file as a PNG"))
     return parser
 
 
@@ -123,6 +130,8 @@ def _run(argv, state):
         args = state["args"] = build_parser().parse_args(argv)
         if args.command == "trace":
             return _trace(args)
+        if args.command == "render":
+            return run_render(args)
         return run_report(args)
     except InputError as e:
         _say(f"error: {e}")
@@ -422,3 +431,149 @@ def _json(x):
     if isinstance(x, (np.floating, np.integer, np.bool_)):
         return x.item()
     raise TypeError(type(x))
+
+
+# === python -m lesson render: a picture of a scene file === #
+
+NEEDS_MATPLOTLIB = 'render needs matplotlib to write the PNG: pip install "lesson[plot]"'
+
+
+def _image_size(text):
+    """--size WxH (an argparse type): two integers from 1 to MAX_SIZE."""
+    from .tracer.camera import MAX_SIZE
+
+    match = re.fullmatch(r"\s*(\d{1,9})\s*[xX]\s*(\d{1,9})\s*", text) if len(text) <= 40 else None
+    if not match or not all(1 <= int(g) <= MAX_SIZE for g in match.groups()):
+        raise argparse.ArgumentTypeError(
+            f"size must be WIDTHxHEIGHT, each an integer from 1 to {MAX_SIZE}, got {text[:40]!r}"
+        )
+    return int(match.group(1)), int(match.group(2))
+
+
+def _camera_text(text):
+    """--camera ex,ey,ez,lx,ly,lz (an argparse type): the eye, then the point looked at."""
+    import math
+
+    parts = text.split(",") if len(text) <= 400 else []
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 6 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(
+            "camera must be six finite numbers ex,ey,ez,lx,ly,lz (the eye, then the point "
+            f"looked at), got {text[:40]!r}"
+        )
+    if values[:3] == values[3:]:
+        raise argparse.ArgumentTypeError(
+            f"camera: the eye and the point looked at are the same, {text[:40]!r}"
+        )
+    return values[:3], values[3:]
+
+
+def render_arguments(parser):
+    """The options of `python -m lesson render`."""
+    from .tracer.camera import MAX_SAMPLES
+    from .tracer.scenefile import MAX_BOUNCES
+
+    parser.add_argument(
+        "scene",
+        help="a scene JSON file, the name of a shipped example "
+        f"({', '.join(SHIPPED)}), or - for standard input",
+    )
+    parser.add_argument("--out", metavar="PNG", required=True, help="the PNG file to write")
+    parser.add_argument(
+        "--size",
+        type=_image_size,
+        default=(640, 480),
+        help="WIDTHxHEIGHT in pixels (default 640x480)",
+    )
+    parser.add_argument(
+        "--camera",
+        type=_camera_text,
+        default=None,
+        metavar="EX,EY,EZ,LX,LY,LZ",
+        help="the eye and the point it looks at (default: a view that frames the scene)",
+    )
+    parser.add_argument(
+        "--samples",
+        type=bounded_int(1, MAX_SAMPLES, "samples"),
+        default=2,
+        help=f"k: k x k rays per pixel, 1 to {MAX_SAMPLES} (default 2)",
+    )
+    parser.add_argument(
+        "--max-bounces",
+        type=bounded_int(0, MAX_BOUNCES, "max_bounces"),
+        default=None,
+        help="events per ray (default: the scene's max_bounces, at most 16)",
+    )
+
+
+def check_png_out(out):
+    """--out FILE, checked before rendering: a writable file path (not a
+    directory, its folder existing); raises InputError (one line) if not."""
+    shown = repr(out)[1:-1] if not out.isprintable() else out
+    if out == "":
+        raise InputError("--out: an empty file name")
+    path = Path(out)
+    try:
+        if path.is_dir():
+            raise InputError(f"--out {shown}: is a directory, not a file")
+        for parent in path.parents:
+            if parent.exists() and not parent.is_dir():
+                raise InputError(f"--out {shown}: {parent} is a file, not a directory")
+        folder = path.parent
+        if not folder.is_dir():
+            raise InputError(f"--out {shown}: the folder {folder} does not exist")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise InputError(f"--out {shown}: is not writable")
+        if not os.access(folder, os.W_OK):
+            raise InputError(f"--out {shown}: cannot write in {folder}")
+    except InputError:
+        raise
+    except (OSError, ValueError) as e:
+        raise InputError(f"--out {shown}: {getattr(e, 'strerror', None) or e}") from None
+    return path
+
+
+def run_render(args):
+    """Render the scene file to the PNG --out; returns 0. Everything is checked first."""
+    if not _have("matplotlib"):
+        raise InputError(NEEDS_MATPLOTLIB)
+    out = check_png_out(args.out)
+    from .tracer.camera import Camera
+    from .tracer.render import DEFAULT_BOUNCES, render
+    from .tracer.scenefile import SceneFileError, load_scene
+
+    path = _scene_path(args.scene)
+    name = _display(path)
+    scene, _, _, max_bounces = load_scene(path)
+    if args.max_bounces is not None:
+        max_bounces = args.max_bounces
+    else:
+        max_bounces = min(max_bounces, DEFAULT_BOUNCES)
+    width, height = args.size
+    try:
+        if args.camera is None:
+            camera = Camera.framing(scene, width=width, height=height)
+        else:
+            camera = Camera(*args.camera, width=width, height=height)
+    except InputError as e:
+        raise InputError(f"--camera: {e}") from None
+    try:
+        image = render(scene, camera, samples=args.samples, max_bounces=max_bounces)
+    except SceneFileError:
+        raise
+    except InputError as e:
+        raise SceneFileError(f"{name}: {e}") from None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    try:
+        plt.imsave(out, image, format="png")
+    except OSError as e:
+        raise InputError(f"--out {args.out}: cannot write ({e.strerror or e})") from None
+    print(f"wrote {out} ({width}x{height}, {args.samples}x{args.samples} samples)", file=sys.stderr)
+    return 0
