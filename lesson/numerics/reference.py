@@ -93,6 +93,8 @@ def trace(objects, p0, v0, max_bounces):
         t, k, normal = best
         point = [x + t * y for x, y in zip(p, v)]
         normal = objects[k].exact_normal(point, normal)
+        if not all(isinstance(x, Fraction) for x in normal):
+            v = _mpv(v)  # a sphere's normal is mpmath: Fraction - mpf has no meaning
         v_new = _reflect(v, normal)
         # Only a curved surface can be met again, so only its `inward` counts.
         inward = _dot(v_new, normal) < 0

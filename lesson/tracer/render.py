@@ -215,6 +215,8 @@ def _sunlit(scene, p, n):
 
 
 def _normal(obj):
+    if obj.kind != "plane":
+        return np.zeros(3)
     n = np.asarray(obj.normal, dtype=float)
     return n / np.linalg.norm(n)
 
