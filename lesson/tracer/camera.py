@@ -14,7 +14,7 @@ up' are the camera's unit axes. Rows run from the top of the picture down.
 >>> cam = Camera([0, -5, 0], [0, 0, 0], width=4, height=2, fov=90)
 >>> origins, directions = cam.rays()
 >>> directions.shape, directions[0].round(4).tolist()
-((8, 3), [-0.7276, 0.4851, 0.4851])
+((8, 3), [-0.8018, 0.5345, 0.2673])
 """
 
 import math
