@@ -230,6 +230,9 @@ def test_panel_structure():
         ("triangles", {"bounce": 2}),
         ("glass", {"index": 1.8, "impact": 0.95}),
         ("spheres", {"v0_x": -0.05, "max_bounces": 12}),
+        ("triangles_view", {"azimuth": 30.0, "distance": 9.0}),
+        ("glass_view", {"elevation": 40.0}),
+        ("spheres_view", {"azimuth": 100.0, "elevation": 60.0, "distance": 5.0}),
     ],
 )
 def test_moving_a_slider_recomputes_readout_and_picture(name, moves):
@@ -298,3 +301,12 @@ def test_panel_in_a_kernel_draws_into_its_output_and_follows_the_slider():
     expected = widgets.glass_readout(1.8, 0.95)
     assert widgets.html_text(readouts[0]["value"]) == expected
     assert "".join(nb.cells[1].outputs[0]["text"]) == expected + "\n"
+
+
+def test_orbit_panels_redraw_while_the_slider_moves():
+    panel = widgets.spheres_view_panel()
+    assert all(s.continuous_update for s in panel.sliders.values())
+    assert not any(s.continuous_update for s in widgets.plane_panel().sliders.values())
+    before = widgets.spheres_view_picture(**widgets.defaults("spheres_view"))
+    assert before[:8] == b"\x89PNG\r\n\x1a\n"
+    assert widgets.spheres_view_picture(azimuth=0.0, elevation=15.0, distance=8.9) != before

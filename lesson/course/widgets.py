@@ -116,6 +116,38 @@ spheres_panel()      notebook 06_many_spheres
         p9 = (1.2409, 0.2739, -0.0706)   the last hit (k = bounces), when k > 1
         v9 = (-0.7472, 0.6140, -0.2544)
     or "bounces = 0" and the per-sphere zeros when the ray misses.
+
+triangles_view_panel()  notebook 04_two_triangles
+    "azimuth"   FloatSlider  default -60.0  min -180.0  max 180.0  step 1.0  -> azimuth
+    "elevation" FloatSlider  default 15.0   min 0.0     max 85.0   step 1.0  -> elevation
+    "distance"  FloatSlider  default 12.2   min 4.0     max 25.0   step 0.1  -> distance
+    readout: triangles_view_readout(azimuth, elevation, distance), the camera
+    of `lesson.course.pictures.view` about the centre of exercise 4's triangles;
+    the picture is `lesson.render` of the scene from there (320 x 240, one
+    ray a pixel, the path in orange), redrawn while a slider moves:
+        eye = (9.8921, -7.7055, 4.6576)
+        look at = (4.0000, 2.5000, 1.5000)
+        distance = 12.2000
+
+glass_view_panel()   notebook 05_glass_sphere
+    "azimuth"   FloatSlider  default -60.0  min -180.0  max 180.0  step 1.0  -> azimuth
+    "elevation" FloatSlider  default 15.0   min 0.0     max 85.0   step 1.0  -> elevation
+    "distance"  FloatSlider  default 5.1    min 2.0     max 10.0   step 0.1  -> distance
+    readout: glass_view_readout(azimuth, elevation, distance), the same for
+    exercise 5's glass sphere (index 1.5) and its ray at impact 0.5:
+        eye = (2.4631, -4.2662, 1.3200)
+        look at = (0.0000, 0.0000, 0.0000)
+        distance = 5.1000
+
+spheres_view_panel()  notebook 06_many_spheres
+    "azimuth"   FloatSlider  default -60.0  min -180.0  max 180.0  step 1.0  -> azimuth
+    "elevation" FloatSlider  default 15.0   min 0.0     max 85.0   step 1.0  -> elevation
+    "distance"  FloatSlider  default 8.9    min 3.0     max 18.0   step 0.1  -> distance
+    readout: spheres_view_readout(azimuth, elevation, distance), the same for
+    exercise 6's three mirror spheres and its ray:
+        eye = (5.3984, -6.4923, 2.3035)
+        look at = (1.1000, 0.9526, 0.0000)
+        distance = 8.9000
 """
 
 # The scenes and the pure functions keep their names here: the notebooks and tests use them.
@@ -126,6 +158,14 @@ from ..tracer.exercises import (  # noqa: F401  # noqa: F401
     glass_rays,
     spheres_scene,
     triangles_path,
+)
+from .pictures import (  # noqa: F401
+    glass_view_picture,
+    glass_view_readout,
+    spheres_view_picture,
+    spheres_view_readout,
+    triangles_view_picture,
+    triangles_view_readout,
 )
 from .readouts import (  # noqa: F401
     bounce_counts,
@@ -232,6 +272,25 @@ PANELS = {
 }
 
 
+# The orbit panels: a rendered picture (PNG bytes, no matplotlib figure) that
+# follows the sliders while they move.
+_VIEW = [
+    ("azimuth", "azimuth", "float", -60.0, -180.0, 180.0, 1.0),
+    ("elevation", "elevation", "float", 15.0, 0.0, 85.0, 1.0),
+]
+for _name, _distance, _readout, _picture in (
+    ("triangles_view", (12.2, 4.0, 25.0), triangles_view_readout, triangles_view_picture),
+    ("glass_view", (5.1, 2.0, 10.0), glass_view_readout, glass_view_picture),
+    ("spheres_view", (8.9, 3.0, 18.0), spheres_view_readout, spheres_view_picture),
+):
+    PANELS[_name] = (
+        [*_VIEW, ("distance", "distance", "float", *_distance, 0.1)],
+        _readout,
+        _picture,
+    )
+CONTINUOUS = {"triangles_view", "glass_view", "spheres_view"}  # redraw while a slider moves
+
+
 def defaults(name):
     """The slider defaults of panel `name` as keyword arguments.
 
@@ -282,7 +341,7 @@ class Panel:
                 max=hi,
                 step=step,
                 description=description,
-                continuous_update=False,
+                continuous_update=name in CONTINUOUS,
                 style={"description_width": "initial"},
                 **extra,
             )
@@ -322,9 +381,10 @@ class Panel:
         values = self.values()
         self.readout.value = readout_html(self._readout(**values))
         fig = self._picture(**values)
+        data = fig if isinstance(fig, bytes) else png(fig)
         with self.output:
             self.output.clear_output(wait=True)
-            display(Image(png(fig)))
+            display(Image(data))
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)
@@ -336,7 +396,8 @@ def _static(name):
 
     _, readout, picture = PANELS[name]
     values = defaults(name)
-    display(Image(png(picture(**values))))
+    fig = picture(**values)
+    display(Image(fig if isinstance(fig, bytes) else png(fig)))
     print(readout(**values))
     print("(install ipywidgets for sliders: python -m pip install ipywidgets)")
 
@@ -382,6 +443,21 @@ def spheres_panel():
     panel = Panel("spheres", [button])
     button.on_click(lambda _: search_into(panel))
     return panel
+
+
+def triangles_view_panel():
+    """Notebook 04: turn the camera around exercise 4's rendered triangles."""
+    return _panel("triangles_view")
+
+
+def glass_view_panel():
+    """Notebook 05: turn the camera around exercise 5's rendered glass sphere."""
+    return _panel("glass_view")
+
+
+def spheres_view_panel():
+    """Notebook 06: turn the camera around exercise 6's rendered mirror spheres."""
+    return _panel("spheres_view")
 
 
 def search_into(panel):
