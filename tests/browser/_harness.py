@@ -250,7 +250,17 @@ class Panel:
     `.lesson-readout` in it.
     """
 
-    def __init__(self, page, scope):
+    def __init__(self, page, scope, first=None):
+        if first is not None:
+            # A notebook with several panels: the one whose box holds the slider `first`.
+            label = page.locator(
+                ".widget-label", has_text=re.compile(rf"^\s*{re.escape(first)}\s*$")
+            )
+            scope = (
+                scope.locator(".widget-vbox")
+                .filter(has=label)
+                .filter(has=page.locator(".lesson-readout"))
+            )
         self.page, self.scope = page, scope
         self.readout = scope.locator(".lesson-readout")
         self.images = scope.locator(".widget-output img")
@@ -330,8 +340,11 @@ class Panel:
         assert self.text() == expected
 
 
-def open_lab(page, lab, path, timeout_s=45):
-    """Open `path` in JupyterLab, wait for an idle kernel, clear and run all cells; returns its Panel."""
+def open_lab(page, lab, path, timeout_s=45, cell=None, first=None):
+    """Open `path` in JupyterLab, wait for an idle kernel, clear and run all cells; returns its Panel.
+
+    In a notebook with several panels, `cell` is a piece of the source of the
+    panel's cell (scrolled to) and `first` the description of one of its sliders."""
     page.goto(lab.url(f"lab/tree/{path}", reset=""), wait_until="domcontentloaded")
     current = (
         "() => { const app = window.jupyterapp; if (!app) return null;\n"
@@ -369,18 +382,21 @@ def open_lab(page, lab, path, timeout_s=45):
     assert done == "ok", f"{path} in JupyterLab: {done}"
     # Scroll to the first cell that shows a widget, as a student would: JupyterLab
     # skips rendering cells out of view (its windowing), so their text reads empty.
-    page.evaluate(f"""() => {{ const w = ({current})();
+    page.evaluate(f"""() => {{ const w = ({current})(); const cell = {json.dumps(cell)};
         const i = w.content.widgets.findIndex(c => c.model.type === 'code' &&
+            (cell === null || c.model.sharedModel.getSource().includes(cell)) &&
             c.model.outputs.toJSON().some(o => o.data && o.data['application/vnd.jupyter.widget-view+json']));
         if (i >= 0) {{ w.content.activeCellIndex = i; w.content.scrollToItem(i, 'start'); }}
         return i; }}""")
-    panel = Panel(page, page.locator(".jp-NotebookPanel:not(.lm-mod-hidden)"))
+    panel = Panel(page, page.locator(".jp-NotebookPanel:not(.lm-mod-hidden)"), first)
     panel.wait_ready(ACTION_S)
     return panel
 
 
-def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50):
+def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50, first=None):
     """Open `path` as a Voila app and wait for its panel; returns (Panel, stalls).
+
+    `first`: as for open_lab, in a notebook with several panels.
 
     The id of each kernel Voila starts for the page is appended to `kernels`
     (see the `voila_kernels` fixture, which shuts them down).
@@ -402,7 +418,7 @@ def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50):
         config.wait_for(state="attached", timeout=NAVIGATION_S * 1000)
         kernels.append(json.loads(config.text_content())["kernelId"])
         last_text, stalled = None, None
-        panel = Panel(page, page.locator("body"))
+        panel = Panel(page, page.locator("body"), first)
 
         def note(what, attempt=attempt, start=start):
             line = f"{path}: {what} (attempt {attempt}, {time.monotonic() - start:.0f} s after loading)"

@@ -24,7 +24,13 @@ COURSE = [
     ("04_two_triangles", "triangles", ("bounce", "ArrowLeft", 1), ("bounce", 0.25)),
     ("05_glass_sphere", "glass", ("index", "ArrowRight", 5), ("impact", 0.85)),
     ("06_many_spheres", "spheres", ("v0 x", "ArrowRight", 3), ("v0 y", 0.7)),
+    # The orbit panels: the camera moves, the picture is rendered again.
+    ("04_two_triangles", "triangles_view", ("azimuth", "ArrowRight", 3), ("distance", 0.3)),
+    ("05_glass_sphere", "glass_view", ("elevation", "ArrowRight", 2), ("azimuth", 0.7)),
+    ("06_many_spheres", "spheres_view", ("azimuth", "ArrowLeft", 4), ("distance", 0.6)),
 ]
+# Test ids: the notebook, and the panel after it where a notebook has two.
+IDS = [f"{c[0]}-{c[1]}" if c[1].endswith("_view") else c[0] for c in COURSE]
 
 
 def _spec(panel):
@@ -74,13 +80,17 @@ def _run(panel, name, panel_name, keyboard, drag, shot):
 
 
 @pytest.mark.parametrize("folder", ["notebooks", "solutions"])
-@pytest.mark.parametrize("name, panel_name, keyboard, drag", COURSE, ids=[c[0] for c in COURSE])
+@pytest.mark.parametrize("name, panel_name, keyboard, drag", COURSE, ids=IDS)
 def test_lab(page, lab, lab_shutdown, shot, folder, name, panel_name, keyboard, drag):
-    panel = open_lab(page, lab, _notebook(folder, name))
+    first = _spec(panel_name)[0][0].description
+    panel = open_lab(page, lab, _notebook(folder, name), cell=f"{panel_name}_panel()", first=first)
     _run(panel, name, panel_name, keyboard, drag, shot)
 
 
-@pytest.mark.parametrize("name, panel_name, keyboard, drag", COURSE, ids=[c[0] for c in COURSE])
+@pytest.mark.parametrize("name, panel_name, keyboard, drag", COURSE, ids=IDS)
 def test_voila(page, voila, voila_kernels, shot, name, panel_name, keyboard, drag):
-    panel, stalls = open_voila(page, voila, _notebook("notebooks", name), voila_kernels)
+    first = _spec(panel_name)[0][0].description
+    panel, stalls = open_voila(
+        page, voila, _notebook("notebooks", name), voila_kernels, first=first
+    )
     _run(panel, name, panel_name, keyboard, drag, shot)
