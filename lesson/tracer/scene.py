@@ -41,6 +41,9 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     grows with the coordinates, so a fixed t_min fails far from the origin.
 """
 
+import functools
+import importlib.util
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +58,17 @@ from .kinds import KINDS
 EVENTS = ("reflect", "refract", "tir")
 REFLECT, REFRACT, TIR = range(len(EVENTS))
 SPAWN = ("exclude", "offset", "t_min")
+# backend="auto" is numba when it is importable (`pip install "lesson[fast]"`),
+# else numpy; the environment variable LESSON_BACKEND=numpy (or numba) changes
+# what "auto" means, e.g. to run the numpy path where numba is installed.
+BACKENDS = ("auto", "numpy", "numba")
+KEEP = ("all", "last")
+# The numpy path traces rays in chunks of about this many ray-object pairs
+# (measured fastest: the arrays of a chunk stay in the cache), so its memory
+# does not grow with the number of objects; the compiled path in chunks of
+# about this many event slots.
+CHUNK_PAIRS = 1 << 14
+CHUNK_SLOTS = 1 << 18
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
@@ -95,31 +109,70 @@ class Path:
 
 @dataclass(frozen=True)
 class Paths:
-    """N rays' events, padded: `points`, `directions` (N, B, 3) with NaN after a
-    ray's last event, `hits` and `events` (N, B) with -1 there (events as
-    indices into EVENTS), `count` (N,) the number of events of each ray."""
+    """N rays' events, stored ragged: ray i's events are rows offsets[i] to
+    offsets[i + 1] of the flat arrays `flat_points`, `flat_directions` (E, 3),
+    `flat_hits` and `flat_events` (E,); `count` (N,) is the number of events of
+    each ray. With `keep="last"` only each ray's last event is stored (`kept`
+    is then 0 or 1 per ray, `count` still the number of events).
 
-    points: np.ndarray
-    directions: np.ndarray
-    hits: np.ndarray
-    events: np.ndarray
+    `points`, `directions` (N, B, 3) with NaN after a ray's last event, `hits`
+    and `events` (N, B) with -1 there (events as indices into EVENTS) are the
+    padded views, built when first asked for.
+    """
+
+    flat_points: np.ndarray
+    flat_directions: np.ndarray
+    flat_hits: np.ndarray
+    flat_events: np.ndarray
     count: np.ndarray
     origins: np.ndarray
     v0: np.ndarray
+    kept: np.ndarray = None
+
+    def __post_init__(self):
+        if self.kept is None:
+            object.__setattr__(self, "kept", self.count)
 
     def __len__(self):
         return len(self.count)
 
+    @functools.cached_property
+    def offsets(self):
+        """(N + 1,): ray i's events are flat rows offsets[i] to offsets[i + 1]."""
+        return np.concatenate([[0], np.cumsum(self.kept)])
+
+    def _padded(self, flat, fill, dtype, tail=()):
+        n, b = len(self.kept), int(self.kept.max(initial=0))
+        out = np.full((n, b, *tail), fill, dtype=dtype)
+        out[np.arange(b) < self.kept[:, None]] = flat
+        return out
+
+    @functools.cached_property
+    def points(self):
+        return self._padded(self.flat_points, np.nan, self.flat_points.dtype, (3,))
+
+    @functools.cached_property
+    def directions(self):
+        return self._padded(self.flat_directions, np.nan, self.flat_directions.dtype, (3,))
+
+    @functools.cached_property
+    def hits(self):
+        return self._padded(self.flat_hits, -1, int)
+
+    @functools.cached_property
+    def events(self):
+        return self._padded(self.flat_events, -1, np.int8)
+
     def path(self, i):
-        """Ray i as a `Path`."""
-        k = int(self.count[i])
+        """Ray i as a `Path` (its last event only, if traced with keep="last")."""
+        a, b = self.offsets[i], self.offsets[i + 1]
         return Path(
             self.origins[i],
             self.v0[i],
-            self.points[i, :k],
-            self.directions[i, :k],
-            self.hits[i, :k],
-            tuple(EVENTS[e] for e in self.events[i, :k]),
+            self.flat_points[a:b],
+            self.flat_directions[a:b],
+            self.flat_hits[a:b].astype(int),
+            tuple(EVENTS[e] for e in self.flat_events[a:b]),
         )
 
 
@@ -129,6 +182,10 @@ class Scene:
     `methods` picks the intersection method per kind, e.g.
     {"sphere": "textbook", "triangle": "moller-trumbore"} (default: each
     object's own); `spawn` picks how a ray leaves a surface (see the module).
+    `backend` picks the tracer: "numpy" (arrays of rays in lockstep), "numba"
+    (each ray followed to its end by compiled scalar kernels, rays in parallel:
+    `lesson.tracer.engine`), or "auto": numba when it is installed. Both make
+    the same decisions with the same kernels' arithmetic (tests/test_engine.py).
 
     >>> from lesson import Sphere
     >>> scene = Scene([Sphere([0, 0, 0], 1), Sphere([3, 0, 0], 1)])
@@ -137,7 +194,8 @@ class Scene:
     ([1], ('reflect',))
     """
 
-    def __init__(self, objects, methods=None, spawn="exclude", t_min=1e-9):
+    def __init__(self, objects, methods=None, spawn="exclude", t_min=1e-9, backend="auto"):
+        self.backend = _backend(backend)
         self.objects = list(objects)
         for k, obj in enumerate(self.objects):
             if getattr(obj, "kind", None) not in KINDS:
@@ -168,6 +226,7 @@ class Scene:
         glass = [np.nan if obj.glass is None else obj.glass for obj in self.objects]
         self._glass = np.array(glass + [np.nan]) if any(np.isfinite(glass)) else None
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
+        self._packed = {}
 
     def trace(self, p0, v0, max_bounces=100):
         """Follow one ray from p0 along v0 for up to `max_bounces` events."""
@@ -179,10 +238,33 @@ class Scene:
                 f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
                 "use trace_many for arrays of rays"
             )
-        return self._paths(p0[None], v0[None], max_bounces).path(0)
+        max_bounces = _bounces(max_bounces)
+        if self.backend == "numba" or not _numba_available():
+            # One ray through the scalar kernels: compiled, or (without numba)
+            # as plain Python, which for one ray beats a pass of numpy arrays.
+            return self._engine_one(p0, v0, max_bounces)
+        return self._flat(p0[None], v0[None], max_bounces, "all").path(0)
 
-    def trace_many(self, origins, directions, max_bounces=100):
-        """Follow N rays at once; origins and directions (N, 3), or one of them (3,)."""
+    def trace_many(self, origins, directions, max_bounces=100, keep="all"):
+        """Follow N rays at once; origins and directions (N, 3), or one of them (3,).
+
+        keep="last" stores only each ray's last event (`Paths.kept`), for more
+        rays than would fit with all of theirs; `trace_chunks` hands the rays'
+        `Paths` over chunk by chunk instead. Both give the same answers."""
+        o, d = self._rays(origins, directions)
+        return self._flat(o, d, _bounces(max_bounces), _keep(keep))
+
+    def trace_chunks(self, origins, directions, max_bounces=100, keep="all", chunk=1 << 16):
+        """`trace_many` in chunks of `chunk` rays: yields (start, Paths of rays
+        start to start + len(Paths)), so that only one chunk's events are held."""
+        o, d = self._rays(origins, directions)
+        max_bounces, keep = _bounces(max_bounces), _keep(keep)
+        chunk = _bounces(chunk) or 1
+        for start in range(0, len(o), chunk):
+            yield start, self._flat(o[start : start + chunk], d[start : start + chunk],
+                                    max_bounces, keep)  # fmt: skip
+
+    def _rays(self, origins, directions):
         o = _validate.vectors(origins, "origins")
         d = _validate.directions(directions, "directions", dtype=o.dtype)
         if o.ndim > 2 or d.ndim > 2:
@@ -194,20 +276,119 @@ class Scene:
                 f"origins and directions must have the same shape, got {o.shape} and {d.shape}"
             )
         o, d = (np.array(x) for x in np.broadcast_arrays(np.atleast_2d(o), np.atleast_2d(d)))
-        return self._paths(o, d, max_bounces)
+        return o, d
 
-    def _paths(self, o, d, max_bounces):
-        records = self._run(o, d, _bounces(max_bounces))
-        n, b = len(o), len(records)
-        points = np.full((n, b, 3), np.nan, dtype=o.dtype)
-        dirs = np.full((n, b, 3), np.nan, dtype=o.dtype)
-        hits = np.full((n, b), -1)
-        events = np.full((n, b), -1, dtype=np.int8)
-        count = np.zeros(n, dtype=int)
-        for k, (idx, p, v, obj, ev) in enumerate(records):
-            points[idx, k], dirs[idx, k], hits[idx, k], events[idx, k] = p, v, obj, ev
+    def _flat(self, o, d, max_bounces, keep):
+        """The `Paths` of rays o, d: traced chunk by chunk, the chunks' ragged
+        arrays joined one field at a time (so that the peak is the answer plus
+        one field, not twice the answer)."""
+        if self.backend == "numba":
+            width = 1 if keep == "last" else max(max_bounces, 1)
+            size = max(1, CHUNK_SLOTS // width)
+            trace = self._engine_chunk
+        else:
+            size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
+            trace = self._numpy_chunk
+        parts = [trace(o[a : a + size], d[a : a + size], max_bounces, keep)
+                 for a in range(0, len(o), size)]  # fmt: skip
+        if len(parts) == 1:
+            fields = list(parts[0])
+        else:
+            fields = []
+            for k in range(5):
+                fields.append(np.concatenate([p[k] for p in parts]))
+                for p in parts:
+                    p[k] = None
+        if not parts:
+            fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
+                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+        points, dirs, hits, events, count = fields
+        kept = np.minimum(count, 1) if keep == "last" else None
+        return Paths(points, dirs, hits, events, count, o, d, kept)
+
+    def _numpy_chunk(self, o, d, max_bounces, keep):
+        """[points, directions, hits, events, count] of rays o, d, ragged, by `_run`."""
+        records = self._run(o, d, max_bounces)
+        count = np.zeros(len(o), dtype=int)
+        for idx, *_ in records:
             count[idx] += 1
-        return Paths(points, dirs, hits, events, count, o, d)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
+        total = int(count.sum())
+        points = np.empty((total, 3), dtype=o.dtype)
+        dirs = np.empty((total, 3), dtype=o.dtype)
+        hits = np.empty(total, dtype=int)
+        events = np.empty(total, dtype=np.int8)
+        for k, (idx, p, v, obj, ev) in enumerate(records):
+            at = start[idx] + k
+            points[at], dirs[at], hits[at], events[at] = p, v, obj, ev
+        if keep == "last":
+            last = (start + count - 1)[count > 0]
+            points, dirs, hits, events = points[last], dirs[last], hits[last], events[last]
+        return [points, dirs, hits, events, count]
+
+    # === The compiled (or plain Python) per-ray tracer: lesson.tracer.engine === #
+
+    def _engine_args(self, dtype, python=False):
+        """The packed scene and the spawn rule's numbers for `engine.tracer.trace_ray`."""
+        key = (np.dtype(dtype), python)
+        if key not in self._packed:
+            from .engine import tracer
+
+            geom, info = tracer.pack(self._groups, dtype)
+            glass = np.full(len(self.objects) + 1, np.nan)
+            if self._glass is not None:
+                glass = self._glass.astype(np.float64)
+            if python:  # lists index faster than arrays in plain Python
+                geom, info, glass = geom.tolist(), info.tolist(), glass.tolist()
+            consts = tracer.constants(dtype, self.t_min, self.extent, self.spawn)
+            spawn = SPAWN.index(self.spawn)
+            self._packed[key] = (tracer, geom, info, glass, spawn, *consts)
+        return self._packed[key]
+
+    def _engine_chunk(self, o, d, max_bounces, keep):
+        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(
+            o.dtype
+        )
+        n, last = len(o), keep == "last"
+        rows = n * (1 if last else max_bounces)
+        points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
+        hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
+        count = np.empty(n, dtype=int)
+        tracer.trace_rays(
+            np.ascontiguousarray(o, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64),
+            geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces, last,
+            o.dtype == np.float32, points, dirs, hits, events, count,
+        )  # fmt: skip
+        kept = np.minimum(count, 1) if last else count
+        if rows:
+            width = rows // n
+            mask = (np.arange(width) < kept[:, None]).ravel()
+            points, dirs, hits, events = points[mask], dirs[mask], hits[mask], events[mask]
+        return [points.astype(o.dtype, copy=False), dirs.astype(o.dtype, copy=False), hits,
+                events, count]  # fmt: skip
+
+    def _engine_one(self, p0, v0, max_bounces):
+        python = self.backend != "numba"
+        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(
+            p0.dtype, python
+        )
+        rows = max(max_bounces, 1)
+        points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
+        hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
+        o, d = p0.tolist(), v0.tolist()
+        k = tracer.trace_ray(
+            o[0], o[1], o[2], d[0], d[1], d[2], geom, info, glass, spawn, t_min, extent,
+            delta_f, gamma, max_bounces, False, p0.dtype == np.float32, points, dirs, hits,
+            events, 0,
+        )  # fmt: skip
+        return Path(
+            p0,
+            v0,
+            points[:k].astype(p0.dtype),
+            dirs[:k].astype(p0.dtype),
+            hits[:k],
+            tuple(EVENTS[e] for e in events[:k].tolist()),
+        )
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
 
@@ -296,6 +477,41 @@ class Scene:
         # ... and round each coordinate one float further from p1.
         away = np.where(offset > 0, np.inf, np.where(offset < 0, -np.inf, po))
         return np.nextafter(po, away.astype(dtype))
+
+
+def _backend(backend):
+    if backend not in BACKENDS:
+        raise _validate.InputError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        backend = os.environ.get("LESSON_BACKEND") or "auto"
+        if backend not in BACKENDS:
+            raise _validate.InputError(
+                f"the environment variable LESSON_BACKEND must be one of {BACKENDS}, "
+                f"got {backend!r}"
+            )
+    if backend == "auto":
+        return "numba" if _numba_available() else "numpy"
+    if backend == "numba" and not _numba_available():
+        raise _validate.InputError('backend="numba" needs numba: pip install "lesson[fast]"')
+    return backend
+
+
+@functools.cache
+def _numba_available():
+    """Whether numba can be imported (found, not imported: `import lesson` stays light);
+    LESSON_NUMBA=0 says no, as for the engine's kernels."""
+    if os.environ.get("LESSON_NUMBA", "") == "0":
+        return False
+    try:
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def _keep(keep):
+    if keep not in KEEP:
+        raise _validate.InputError(f"keep must be one of {KEEP}, got {keep!r}")
+    return keep
 
 
 def _bounces(max_bounces):

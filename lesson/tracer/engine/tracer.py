@@ -1,0 +1,201 @@
+"""The per-ray tracer: each ray followed to its end, rays in parallel over threads.
+
+`trace_ray` makes the decisions of `lesson.tracer.scene.Scene._run` for one
+ray (see that module for the spawn rules): the nearest hit over the scene's
+objects, scanned in the order of the scene's groups so that ties go the same
+way; under "exclude" the object just left is skipped, or for a sphere left
+inwards met again only at its far root taken from p1; the backed-up origin
+p1 - delta v0, the offset origin rounded away with nextafter, or t_min.
+`trace_rays` runs it over rays with `prange`: each ray is independent, so the
+answers do not depend on the number of threads (numba's own setting,
+`numba.set_num_threads` or NUMBA_NUM_THREADS).
+
+The scene comes packed (`pack`): `geom` (M, 12) float64 holds each object's
+stacked parameters (`Surface.stack`, columns side by side: a sphere's
+center and r, a plane's point and normal, a triangle's q1 q2 q3 and normal),
+`info` (M, 3) its kind, method id and index in the scene. A kind the loop does
+not know (a mesh group with its BVH, for one) is the extension point marked
+below.
+"""
+
+import os
+
+import numpy as np
+
+from ..scene import OFFSET_ULPS, REFLECT, REFRACT, SPAWN, SPAWN_ULPS, TIR
+from . import kernels as k
+from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, jit, triangle_t
+
+SPHERE, PLANE, TRIANGLE = 0, 1, 2
+KIND_IDS = {"sphere": SPHERE, "plane": PLANE, "triangle": TRIANGLE}
+METHOD_ID = {
+    "sphere": k.SPHERE_METHODS,
+    "plane": k.PLANE_METHODS,
+    "triangle": METHOD_IDS,
+}
+EXCLUDE, OFFSET, T_MIN = (SPAWN.index(s) for s in ("exclude", "offset", "t_min"))
+WIDTH = 12
+
+if COMPILED and os.environ.get("LESSON_NUMBA", "") != "0":
+    from numba import njit, prange
+
+    def _parallel(fn):
+        return njit(cache=True, parallel=True)(fn)
+
+else:  # plain Python: the same loop, one ray after another
+    prange = range
+
+    def _parallel(fn):
+        return fn
+
+
+def pack(groups, dtype):
+    """(geom, info) of a scene's `_Group`s, in the groups' order, geometry in `dtype`
+    and then float64 (a float32 scene's values, held exactly)."""
+    rows, info = [], []
+    for g in groups:
+        arrays = g.arrays(np.dtype(dtype))
+        cols = np.column_stack([a.reshape(len(g.index), -1) for a in arrays])
+        rows.append(np.pad(cols.astype(np.float64), ((0, 0), (0, WIDTH - cols.shape[1]))))
+        kind = KIND_IDS[g.kind.kind]
+        method = METHOD_ID[g.kind.kind][g.method]
+        info += [(kind, method, int(j)) for j in g.index]
+    geom = np.concatenate(rows) if rows else np.zeros((0, WIDTH))
+    return np.ascontiguousarray(geom), np.array(info, dtype=np.int64).reshape(-1, 3)
+
+
+def constants(dtype, t_min, extent, spawn):
+    """The spawn rule's numbers in `dtype`, as float64: (t_min, extent, 16 eps, gamma)."""
+    dt = np.dtype(dtype).type
+    eps = np.finfo(dtype).eps
+    u = eps / 2
+    gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
+    tmin = float(dt(t_min)) if spawn == "t_min" else 0.0
+    return tmin, float(dt(extent)), float(SPAWN_ULPS * eps), float(gamma)
+
+
+@jit
+def _ahead(t, t_min):
+    return t if t > t_min else INF
+
+
+@jit
+def _root(kind, method, g, ox, oy, oz, dx, dy, dz, t_min, f32):
+    """The first root t > t_min of the ray o + t d at object row g, +inf for none."""
+    if kind == SPHERE:
+        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], f32)
+        return t1 if t1 > t_min else _ahead(t2, t_min)
+    if kind == PLANE:
+        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], g[4], g[5], f32)
+        return _ahead(t, t_min)
+    if kind == TRIANGLE:
+        t = triangle_t(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], g[4], g[5],
+                       g[6], g[7], g[8], f32)  # fmt: skip
+        return _ahead(t, t_min)
+    # Extension point: a mesh group (one object, many faces) would call
+    # engine.bvh.bvh_nearest here and report its face.
+    return INF
+
+
+@jit
+def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
+           extent, delta_f, gamma, f32):  # fmt: skip
+    """`Scene._spawn` for one ray: the origin of the next segment."""
+    if spawn == T_MIN:
+        return px, py, pz
+    if spawn == EXCLUDE:
+        delta = _r(delta_f * max(_max3(px, py, pz), extent), f32)
+        return (
+            _r(px - _r(delta * dx, f32), f32),
+            _r(py - _r(delta * dy, f32), f32),
+            _r(pz - _r(delta * dz, f32), f32),
+        )
+    bound = _r(_r(_max3(px, py, pz) + extent, f32) + _max3(ox, oy, oz), f32)
+    error = _r(gamma * bound, f32)
+    d = _r(error * _r(_r(abs(nx) + abs(ny), f32) + abs(nz), f32), f32)
+    side = 1.0 if _dot(vx, vy, vz, nx, ny, nz, f32) > 0 else -1.0
+    s = _r(side * d, f32)
+    fx, fy, fz = _r(s * nx, f32), _r(s * ny, f32), _r(s * nz, f32)
+    return (
+        k.next_away(_r(px + fx, f32), fx, f32),
+        k.next_away(_r(py + fy, f32), fy, f32),
+        k.next_away(_r(pz + fz, f32), fz, f32),
+    )
+
+
+@jit
+def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+              gamma, max_bounces, keep_last, f32, points, dirs, hits, events, base):  # fmt: skip
+    """Follow one ray; write its events from row `base` of the outputs (each over the
+    last one with keep_last). Returns the number of events."""
+    last, inward = -1, False
+    p1x, p1y, p1z = ox, oy, oz
+    exclude = spawn == EXCLUDE
+    count = 0
+    for _ in range(max_bounces):
+        # Nearest hit, scanned in the scene's group order: the first of equal t wins.
+        best, row = INF, -1
+        for j in range(len(info)):
+            kind, method, obj = info[j][0], info[j][1], info[j][2]
+            g = geom[j]
+            if exclude and obj == last:
+                # Met again only where its kind says: a sphere left inwards at its far root.
+                t = INF
+                if kind == SPHERE and inward:
+                    t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz,
+                                       g[0], g[1], g[2], g[3], f32)[1]  # fmt: skip
+            else:
+                t = _root(kind, method, g, ox, oy, oz, dx, dy, dz, t_min, f32)
+            if t < best:
+                best, row = t, j
+        if row < 0:
+            break
+        kind, method, obj = info[row][0], info[row][1], info[row][2]
+        g = geom[row]
+        if exclude and obj == last:  # a sphere met again was measured from p1
+            ox, oy, oz = p1x, p1y, p1z
+        # Hit point and outward normal.
+        if kind == SPHERE:
+            px, py, pz, rx, ry, rz = k.sphere_surface(method, ox, oy, oz, dx, dy, dz, best,
+                                                      g[0], g[1], g[2], g[3], f32)  # fmt: skip
+            mx, my, mz = k.unit(rx, ry, rz, f32)
+        else:
+            px = _r(ox + _r(best * dx, f32), f32)
+            py = _r(oy + _r(best * dy, f32), f32)
+            pz = _r(oz + _r(best * dz, f32), f32)
+            c = 3 if kind == PLANE else 9
+            mx, my, mz = g[c], g[c + 1], g[c + 2]
+        # Reflect off mirrors; refract into and out of glass.
+        dn = _dot(dx, dy, dz, mx, my, mz, f32)
+        nx, ny, nz = (-mx, -my, -mz) if dn > 0 else (mx, my, mz)
+        index = glass[obj]
+        event = REFLECT
+        if index == index:  # glass (NaN for a mirror)
+            eta = _r(1 / index if dn < 0 else index, f32)
+            vx, vy, vz, tir = k.snell(dx, dy, dz, nx, ny, nz, eta, f32)
+            event = TIR if tir else REFRACT
+        else:
+            vx, vy, vz = k.reflect(dx, dy, dz, nx, ny, nz, f32)
+        at = base if keep_last else base + count
+        points[at, 0], points[at, 1], points[at, 2] = px, py, pz
+        dirs[at, 0], dirs[at, 1], dirs[at, 2] = vx, vy, vz
+        hits[at], events[at] = obj, event
+        count += 1
+        last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
+        p1x, p1y, p1z = px, py, pz
+        ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
+                            extent, delta_f, gamma, f32)  # fmt: skip
+        dx, dy, dz = vx, vy, vz
+    return count
+
+
+@_parallel
+def trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+               keep_last, f32, points, dirs, hits, events, count):  # fmt: skip
+    """`trace_ray` for every ray of o, d (N, 3); ray i writes from row i * width of the
+    outputs, width = 1 with keep_last, else max_bounces."""
+    width = 1 if keep_last else max_bounces
+    for i in prange(len(o)):
+        count[i] = trace_ray(o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], geom, info,
+                             glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                             keep_last, f32, points, dirs, hits, events, i * width)  # fmt: skip

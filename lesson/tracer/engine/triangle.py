@@ -1,0 +1,409 @@
+"""Scalar ray-triangle kernels: one ray, one triangle, plain Python on floats.
+
+    triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
+                 q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32=False) -> (t, t2, t3)
+    triangle_t(same arguments) -> t
+
+t is +inf (and t2 = t3 = 0) for a miss; method ids SOLVE, MOLLER_TRUMBORE,
+WATERTIGHT = 0, 1, 2 (`METHOD_IDS` maps the names of `lesson.triangle.METHODS`
+to them). Arguments are Python/numpy float64 scalars; `f32=True` says that
+they hold float32 values and rounds every operation to float32 (an operation
+done in float64 on float32 operands and rounded once to float32 gives the
+float32 result, 53 >= 2 * 24 + 2), reproducing `triangle_hits` on float32
+arrays.
+
+The same decisions and, within a few ulps, the same numbers as the numpy
+kernel `lesson.triangle.triangle_hits` (tests/test_mesh.py compares them on
+the catalogue's triangle cases and random ones): the same power-of-two
+scaling of the differences (so triangles of any size in the float range
+work), the same order of operations, and for the watertight method the same
+exact edge-function decisions (with float32's redo in float64 of an edge
+function that came out 0). "solve" is LU with partial pivoting written out,
+as LAPACK's gesv does it; its decisions agree except where the exact answer
+lies within rounding of an edge.
+
+numba compiles these (`njit(cache=True)`) when it is importable and
+LESSON_NUMBA is not "0"; without it they run as Python. The compiled
+functions keep the Python one as `.py_func`.
+"""
+
+import math
+import os
+
+SOLVE, MOLLER_TRUMBORE, WATERTIGHT = 0, 1, 2
+METHOD_IDS = {"solve": SOLVE, "moller-trumbore": MOLLER_TRUMBORE, "watertight": WATERTIGHT}
+MT_EPSILON = 1e-6  # lesson.triangle.MT_EPSILON
+# `lesson._vec.exponent(big, degree=3)`: finfo.maxexp // 3 - 3.
+TOP64, TOP32 = 1024 // 3 - 3, 128 // 3 - 3
+MAXEXP64, MAXEXP32 = 1024, 128
+# The smallest magnitude that rounds to inf in float32: 2**128 - 2**103.
+F32_OVERFLOW = 3.4028235677973366e38
+INF = math.inf
+
+
+def _numba_jit():
+    if os.environ.get("LESSON_NUMBA", "") == "0":
+        return None
+    try:
+        from numba import njit
+    except ImportError:
+        return None
+    return njit(cache=True)
+
+
+_JIT = _numba_jit()
+
+
+def jit(fn):
+    """`fn` compiled by numba (cached on disk) if numba is present, else `fn` itself."""
+    return fn if _JIT is None else _JIT(fn)
+
+
+COMPILED = _JIT is not None
+
+
+@jit
+def _r(x, f32):
+    """x, or x rounded to float32 when f32 (as a float64 holding that value)."""
+    if f32:
+        if abs(x) >= F32_OVERFLOW:
+            return math.copysign(INF, x)
+        return _to_f32(x)
+    return x
+
+
+if COMPILED:
+    import numpy as _np
+
+    @jit
+    def _to_f32(x):
+        return float(_np.float32(x))
+
+else:
+    import struct
+
+    _pack = struct.Struct("f")
+
+    def _to_f32(x):
+        return _pack.unpack(_pack.pack(x))[0]
+
+
+@jit
+def ldexp(x, n):
+    """x * 2**n: exact, +-inf beyond the float64 range (math.ldexp would raise)."""
+    if x == 0 or not math.isfinite(x):
+        return x
+    ex = math.frexp(x)[1]
+    if ex + n > MAXEXP64:
+        return math.copysign(INF, x)
+    return math.ldexp(x, n)
+
+
+@jit
+def _unscale(x, n, f32):
+    return _r(ldexp(x, n), f32)
+
+
+@jit
+def _exp(big):
+    """`lesson._vec.exponent(big)`: the e with big * 2**-e in [0.5, 1) (0 for 0, inf, nan)."""
+    if big == 0 or not math.isfinite(big):
+        return 0
+    return math.frexp(big)[1]
+
+
+@jit
+def _max3(a, b, c):
+    m = abs(a)
+    if abs(b) > m:
+        m = abs(b)
+    if abs(c) > m:
+        m = abs(c)
+    return m
+
+
+@jit
+def _diff(p, o, k, f32):
+    """p - o, or p / 2 - o / 2 when k (a difference overflowed)."""
+    if k:
+        return _r(_r(p * 0.5, f32) - _r(o * 0.5, f32), f32)
+    return _r(p - o, f32)
+
+
+@jit
+def _scaled9(p1x, p1y, p1z, o1x, o1y, o1z, p2x, p2y, p2z, o2x, o2y, o2z,
+             p3x, p3y, p3z, o3x, o3y, o3z, f32):  # fmt: skip
+    """The three differences p_i - o_i scaled as `lesson._vec.differences(..., degree=3)`:
+    (9 coordinates, e)."""
+    k = 0
+    for _ in range(2):
+        d0 = _diff(p1x, o1x, k, f32)
+        d1 = _diff(p1y, o1y, k, f32)
+        d2 = _diff(p1z, o1z, k, f32)
+        d3 = _diff(p2x, o2x, k, f32)
+        d4 = _diff(p2y, o2y, k, f32)
+        d5 = _diff(p2z, o2z, k, f32)
+        d6 = _diff(p3x, o3x, k, f32)
+        d7 = _diff(p3y, o3y, k, f32)
+        d8 = _diff(p3z, o3z, k, f32)
+        big = max(_max3(d0, d1, d2), _max3(d3, d4, d5), _max3(d6, d7, d8))
+        if math.isfinite(big) or k == 1 or math.isnan(big):
+            break
+        k = 1
+    top = TOP32 if f32 else TOP64
+    e = _exp(big) - top
+    return (
+        _r(ldexp(d0, -e), f32),
+        _r(ldexp(d1, -e), f32),
+        _r(ldexp(d2, -e), f32),
+        _r(ldexp(d3, -e), f32),
+        _r(ldexp(d4, -e), f32),
+        _r(ldexp(d5, -e), f32),
+        _r(ldexp(d6, -e), f32),
+        _r(ldexp(d7, -e), f32),
+        _r(ldexp(d8, -e), f32),
+        e + k,
+    )
+
+
+@jit
+def _watertight(vx, vy, vz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
+    """`lesson.triangle._watertight` on one ray and triangle: (t1, t2, t3, hit)."""
+    # kz: v's largest |component| (the first of equal ones, as np.argmax).
+    kz = 0
+    if abs(vy) > abs(vx):
+        kz = 1
+    if abs(vz) > abs(vy if kz == 1 else vx):
+        kz = 2
+    # Permute so that z is kz, x and y swapped when v_kz < 0 (keeps the winding).
+    if kz == 0:
+        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
+            vx,
+            vy,
+            vz,
+            ax,
+            ay,
+            az,
+            bx,
+            by,
+            bz,
+            cx,
+            cy,
+            cz,
+        )
+    elif kz == 1:
+        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
+            vy,
+            vz,
+            vx,
+            ay,
+            az,
+            ax,
+            by,
+            bz,
+            bx,
+            cy,
+            cz,
+            cx,
+        )
+    else:
+        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
+            vz,
+            vx,
+            vy,
+            az,
+            ax,
+            ay,
+            bz,
+            bx,
+            by,
+            cz,
+            cx,
+            cy,
+        )
+    if vkz < 0:
+        va, vb, aa, ab, ba, bb, ca, cb = vb, va, ab, aa, bb, ba, cb, ca
+    sz = _r(1 / vkz, f32)
+    sx = _r(va * sz, f32)
+    sy = _r(vb * sz, f32)
+    Ax = _r(aa - _r(sx * akz, f32), f32)
+    Ay = _r(ab - _r(sy * akz, f32), f32)
+    Bx = _r(ba - _r(sx * bkz, f32), f32)
+    By = _r(bb - _r(sy * bkz, f32), f32)
+    Cx = _r(ca - _r(sx * ckz, f32), f32)
+    Cy = _r(cb - _r(sy * ckz, f32), f32)
+    u = _r(_r(Bx * Cy, f32) - _r(By * Cx, f32), f32)
+    v = _r(_r(Cx * Ay, f32) - _r(Cy * Ax, f32), f32)
+    w = _r(_r(Ax * By, f32) - _r(Ay * Bx, f32), f32)
+    if f32 and (u == 0 or v == 0 or w == 0):
+        # An edge function of exactly 0 may be a float32 rounding: redo in float64.
+        u = _r(Bx * Cy - By * Cx, f32)
+        v = _r(Cx * Ay - Cy * Ax, f32)
+        w = _r(Ax * By - Ay * Bx, f32)
+    if (u < 0 or v < 0 or w < 0) and (u > 0 or v > 0 or w > 0):
+        return INF, 0.0, 0.0, False
+    det = _r(_r(u + v, f32) + w, f32)
+    if det == 0:
+        return INF, 0.0, 0.0, False
+    inv_det = _r(1 / det, f32)
+    s = _r(_r(_r(u * akz, f32) + _r(v * bkz, f32), f32) + _r(w * ckz, f32), f32)
+    t1 = _r(_r(s * sz, f32) * inv_det, f32)
+    return t1, _r(v * inv_det, f32), _r(w * inv_det, f32), True
+
+
+@jit
+def _dot(ax, ay, az, bx, by, bz, f32):
+    return _r(_r(_r(ax * bx, f32) + _r(ay * by, f32), f32) + _r(az * bz, f32), f32)
+
+
+@jit
+def _cross(ax, ay, az, bx, by, bz, f32):
+    return (
+        _r(_r(ay * bz, f32) - _r(az * by, f32), f32),
+        _r(_r(az * bx, f32) - _r(ax * bz, f32), f32),
+        _r(_r(ax * by, f32) - _r(ay * bx, f32), f32),
+    )
+
+
+@jit
+def _inside(t2, t3, f32):
+    return t2 >= 0 and t3 >= 0 and _r(t2 + t3, f32) <= 1
+
+
+@jit
+def _moller_trumbore(vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e, ev, f32):
+    """`lesson.triangle._moller_trumbore`: s = p0 - q1, e1, e2 scaled by 2**-e, v by 2**-ev."""
+    px, py, pz = _cross(vx, vy, vz, e2x, e2y, e2z, f32)
+    det = _dot(e1x, e1y, e1z, px, py, pz, f32)
+    if not abs(_unscale(det, 2 * e + ev, f32)) >= _r(MT_EPSILON, f32):
+        return INF, 0.0, 0.0, False
+    inv_det = _r(1 / det, f32)
+    t2 = _r(_dot(sx, sy, sz, px, py, pz, f32) * inv_det, f32)
+    qx, qy, qz = _cross(sx, sy, sz, e1x, e1y, e1z, f32)
+    t3 = _r(_dot(vx, vy, vz, qx, qy, qz, f32) * inv_det, f32)
+    t1 = _r(_dot(e2x, e2y, e2z, qx, qy, qz, f32) * inv_det, f32)
+    return t1, t2, t3, _inside(t2, t3, f32)
+
+
+@jit
+def _solve(vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, f32):
+    """`lesson.triangle._solve`: [v, -e1, -e2] (t1, t2, t3) = s by LU with partial pivoting."""
+    # Rows of the matrix M = [v, -e1, -e2] and the right side s.
+    r0 = (vx, -e1x, -e2x, sx)
+    r1 = (vy, -e1y, -e2y, sy)
+    r2 = (vz, -e1z, -e2z, sz)
+    sign = 1.0
+    # Column 0: the largest |pivot| (the first of equal ones, as idamax).
+    if abs(r1[0]) > abs(r0[0]) and abs(r1[0]) >= abs(r2[0]):
+        r0, r1 = r1, r0
+        sign = -sign
+    elif abs(r2[0]) > abs(r0[0]) and abs(r2[0]) > abs(r1[0]):
+        r0, r2 = r2, r0
+        sign = -sign
+    p0 = r0[0]
+    if p0 != 0:
+        inv = _r(1 / p0, f32)
+        l1 = _r(r1[0] * inv, f32)
+        l2 = _r(r2[0] * inv, f32)
+    else:
+        l1 = l2 = 0.0
+    a11 = _r(r1[1] - _r(l1 * r0[1], f32), f32)
+    a12 = _r(r1[2] - _r(l1 * r0[2], f32), f32)
+    b1 = _r(r1[3] - _r(l1 * r0[3], f32), f32)
+    a21 = _r(r2[1] - _r(l2 * r0[1], f32), f32)
+    a22 = _r(r2[2] - _r(l2 * r0[2], f32), f32)
+    b2 = _r(r2[3] - _r(l2 * r0[3], f32), f32)
+    if abs(a21) > abs(a11):
+        a11, a12, b1, a21, a22, b2 = a21, a22, b2, a11, a12, b1
+        sign = -sign
+    if a11 != 0:
+        l = _r(a21 * _r(1 / a11, f32), f32)
+    else:
+        l = 0.0
+    a22 = _r(a22 - _r(l * a12, f32), f32)
+    b2 = _r(b2 - _r(l * b1, f32), f32)
+    det = _r(_r(_r(p0 * a11, f32) * a22, f32) * sign, f32)
+    if det == 0:
+        return INF, 0.0, 0.0, False
+    t3 = _r(b2 / a22, f32)
+    t2 = _r(_r(b1 - _r(a12 * t3, f32), f32) / a11, f32)
+    t1 = _r(_r(_r(r0[3] - _r(r0[1] * t2, f32), f32) - _r(r0[2] * t3, f32), f32) / p0, f32)
+    return t1, t2, t3, _inside(t2, t3, f32)
+
+
+@jit
+def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
+                 q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32=False):  # fmt: skip
+    """(t, t2, t3) of the ray o + t d at the triangle q1 q2 q3 (t = +inf, t2 = t3 = 0 for a miss).
+
+    `lesson.triangle.triangle_hits` on one ray and one triangle: t in units of
+    d, edges and corners count, t > 0 only.
+    """
+    # v0 need not have unit length: scaled on its own, t1 is then in units of 2**ev v0.
+    ev = _exp(_max3(dx, dy, dz))
+    vx, vy, vz = _r(ldexp(dx, -ev), f32), _r(ldexp(dy, -ev), f32), _r(ldexp(dz, -ev), f32)
+    if method_id == WATERTIGHT:
+        ax, ay, az, bx, by, bz, cx, cy, cz, e = _scaled9(
+            q1x, q1y, q1z, ox, oy, oz, q2x, q2y, q2z, ox, oy, oz, q3x, q3y, q3z, ox, oy, oz, f32
+        )
+        t1, t2, t3, hit = _watertight(vx, vy, vz, ax, ay, az, bx, by, bz, cx, cy, cz, f32)
+    elif method_id == MOLLER_TRUMBORE:
+        sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
+            ox,
+            oy,
+            oz,
+            q1x,
+            q1y,
+            q1z,
+            q2x,
+            q2y,
+            q2z,
+            q1x,
+            q1y,
+            q1z,
+            q3x,
+            q3y,
+            q3z,
+            q1x,
+            q1y,
+            q1z,
+            f32,
+        )
+        t1, t2, t3, hit = _moller_trumbore(
+            vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e, ev, f32
+        )
+    else:
+        sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
+            q1x,
+            q1y,
+            q1z,
+            ox,
+            oy,
+            oz,
+            q2x,
+            q2y,
+            q2z,
+            q1x,
+            q1y,
+            q1z,
+            q3x,
+            q3y,
+            q3z,
+            q1x,
+            q1y,
+            q1z,
+            f32,
+        )
+        t1, t2, t3, hit = _solve(vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, f32)
+    if not (hit and t1 > 0):
+        return INF, 0.0, 0.0
+    return _unscale(t1, e - ev, f32), t2, t3
+
+
+@jit
+def triangle_t(method_id, ox, oy, oz, dx, dy, dz,
+               q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32=False):  # fmt: skip
+    """t of the ray o + t d at the triangle q1 q2 q3, +inf for a miss (see `triangle_tuv`)."""
+    return triangle_tuv(
+        method_id, ox, oy, oz, dx, dy, dz, q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32
+    )[0]
