@@ -570,8 +570,11 @@ def test_ctrl_c_is_one_line_and_status_130(tmp_path):
         "sys.stderr.write('ready\\n'); sys.stderr.flush()\n"
         f"raise SystemExit(lesson.cli.main(['trace', {str(path)!r}]))\n"
     )
+    # The numpy backend: the compiled one traces the 100000 bounces in a blink
+    # (and a signal waits for compiled code to return).
+    env = {**ENV, "LESSON_BACKEND": "numpy"}
     proc = subprocess.Popen(
-        [sys.executable, "-c", code], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     assert proc.stderr.readline() == b"ready\n"
     time.sleep(0.7)  # well inside the trace (over a minute at the limit)

@@ -267,6 +267,8 @@ def _forbid(monkeypatch, module):
 
 
 def _run_both(scene, p0, v0):
+    # The numpy backend's kernels per kind (the compiled one dispatches per object).
+    scene = lesson.Scene(scene.objects, backend="numpy")
     scene.trace(p0, v0, max_bounces=20)
     return scene.trace_many([p0, np.add(p0, 0.1)], [v0, v0], max_bounces=20)
 

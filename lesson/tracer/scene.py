@@ -340,9 +340,14 @@ class Scene:
                 glass = self._glass.astype(np.float64)
             if python:  # lists index faster than arrays in plain Python
                 geom, info, glass = geom.tolist(), info.tolist(), glass.tolist()
-            consts = tracer.constants(dtype, self.t_min, self.extent, self.spawn)
-            spawn = SPAWN.index(self.spawn)
-            self._packed[key] = (tracer, geom, info, glass, spawn, *consts)
+            # The spawn rule's numbers in the rays' dtype (held as float64).
+            dt = np.dtype(dtype).type
+            eps = np.finfo(dtype).eps
+            u = eps / 2
+            gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
+            t_min = float(dt(self.t_min)) if self.spawn == "t_min" else 0.0
+            consts = (t_min, float(dt(self.extent)), float(SPAWN_ULPS * eps), float(gamma))
+            self._packed[key] = (tracer, geom, info, glass, SPAWN.index(self.spawn), *consts)
         return self._packed[key]
 
     def _engine_chunk(self, o, d, max_bounces, keep):

@@ -22,7 +22,6 @@ import os
 
 import numpy as np
 
-from ..scene import OFFSET_ULPS, REFLECT, REFRACT, SPAWN, SPAWN_ULPS, TIR
 from . import kernels as k
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, jit, triangle_t
 
@@ -33,7 +32,10 @@ METHOD_ID = {
     "plane": k.PLANE_METHODS,
     "triangle": METHOD_IDS,
 }
-EXCLUDE, OFFSET, T_MIN = (SPAWN.index(s) for s in ("exclude", "offset", "t_min"))
+# The positions in `lesson.tracer.scene.SPAWN` and `EVENTS` (the scene imports
+# this module, not the other way round; tests/test_engine.py checks them).
+EXCLUDE, OFFSET, T_MIN = 0, 1, 2
+REFLECT, REFRACT, TIR = 0, 1, 2
 WIDTH = 12
 
 if COMPILED and os.environ.get("LESSON_NUMBA", "") != "0":
@@ -62,16 +64,6 @@ def pack(groups, dtype):
         info += [(kind, method, int(j)) for j in g.index]
     geom = np.concatenate(rows) if rows else np.zeros((0, WIDTH))
     return np.ascontiguousarray(geom), np.array(info, dtype=np.int64).reshape(-1, 3)
-
-
-def constants(dtype, t_min, extent, spawn):
-    """The spawn rule's numbers in `dtype`, as float64: (t_min, extent, 16 eps, gamma)."""
-    dt = np.dtype(dtype).type
-    eps = np.finfo(dtype).eps
-    u = eps / 2
-    gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
-    tmin = float(dt(t_min)) if spawn == "t_min" else 0.0
-    return tmin, float(dt(extent)), float(SPAWN_ULPS * eps), float(gamma)
 
 
 @jit
