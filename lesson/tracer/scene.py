@@ -291,17 +291,17 @@ class Scene:
             trace = self._numpy_chunk
         parts = [trace(o[a : a + size], d[a : a + size], max_bounces, keep)
                  for a in range(0, len(o), size)]  # fmt: skip
-        if len(parts) == 1:
-            fields = list(parts[0])
+        if not parts:
+            fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
+                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+        elif len(parts) == 1:
+            fields = parts[0]
         else:
             fields = []
             for k in range(5):
                 fields.append(np.concatenate([p[k] for p in parts]))
                 for p in parts:
                     p[k] = None
-        if not parts:
-            fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
-                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
         points, dirs, hits, events, count = fields
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept)

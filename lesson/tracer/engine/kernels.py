@@ -25,7 +25,7 @@ import numpy as np
 
 from ... import plane as _plane
 from ... import sphere as _sphere
-from .triangle import INF, _dot, _exp, _max3, _r, _unscale, jit, ldexp
+from .triangle import INF, _dot, _exp, _max3, _r, jit, ldexp
 
 SPHERE_METHODS = {name: k for k, name in enumerate(_sphere.METHODS)}
 PLANE_METHODS = {name: k for k, name in enumerate(_plane.METHODS)}
@@ -45,10 +45,29 @@ def _div(a, b):
     return a / b
 
 
+# 2**n for n in [-1022, 1023]: x * 2**n is then exactly ldexp(x, n), correctly
+# rounded into the subnormals and +-inf beyond the range as ldexp is (2**n is
+# exact), at the cost of a multiplication instead of two calls into libm.
+_POW2 = np.ldexp(1.0, np.arange(-1022, 1024))
+
+
+@jit
+def _ldexp(x, n):
+    if -1022 <= n <= 1023:
+        return x * _POW2[n + 1022]
+    return ldexp(x, n)
+
+
 @jit
 def _sc(x, e, f32):
     """`lesson._vec.scale`: x * 2**-e, rounded like the array it stands for."""
-    return _r(ldexp(x, -e), f32)
+    return _r(_ldexp(x, -e), f32)
+
+
+@jit
+def _unscale(x, e, f32):
+    """`lesson._vec.unscale`: x * 2**e, +-inf beyond the range."""
+    return _r(_ldexp(x, e), f32)
 
 
 @jit

@@ -10,7 +10,8 @@ p1 - delta v0, the offset origin rounded away with nextafter, or t_min.
 answers do not depend on the number of threads (numba's own setting,
 `numba.set_num_threads` or NUMBA_NUM_THREADS).
 
-The scene comes packed (`pack`): `geom` (M, 12) float64 holds each object's
+The scene comes packed (`pack`), both flattened (rows of views would cost
+reference counting in the inner loop): `geom` (M, 12) float64 holds each object's
 stacked parameters (`Surface.stack`, columns side by side: a sphere's
 center and r, a plane's point and normal, a triangle's q1 q2 q3 and normal),
 `info` (M, 3) its kind, method id and index in the scene. A kind the loop does
@@ -63,7 +64,7 @@ def pack(groups, dtype):
         method = METHOD_ID[g.kind.kind][g.method]
         info += [(kind, method, int(j)) for j in g.index]
     geom = np.concatenate(rows) if rows else np.zeros((0, WIDTH))
-    return np.ascontiguousarray(geom), np.array(info, dtype=np.int64).reshape(-1, 3)
+    return np.ascontiguousarray(geom).ravel(), np.array(info, dtype=np.int64).ravel()
 
 
 @jit
@@ -72,17 +73,21 @@ def _ahead(t, t_min):
 
 
 @jit
-def _root(kind, method, g, ox, oy, oz, dx, dy, dz, t_min, f32):
-    """The first root t > t_min of the ray o + t d at object row g, +inf for none."""
+def _root(kind, method, geom, g, ox, oy, oz, dx, dy, dz, t_min, f32):
+    """The first root t > t_min of the ray o + t d at the object whose parameters
+    start at geom[g], +inf for none."""
     if kind == SPHERE:
-        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], f32)
+        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
+                                geom[g + 2], geom[g + 3], f32)  # fmt: skip
         return t1 if t1 > t_min else _ahead(t2, t_min)
     if kind == PLANE:
-        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], g[4], g[5], f32)
+        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1], geom[g + 2],
+                      geom[g + 3], geom[g + 4], geom[g + 5], f32)  # fmt: skip
         return _ahead(t, t_min)
     if kind == TRIANGLE:
-        t = triangle_t(method, ox, oy, oz, dx, dy, dz, g[0], g[1], g[2], g[3], g[4], g[5],
-                       g[6], g[7], g[8], f32)  # fmt: skip
+        t = triangle_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1], geom[g + 2],
+                       geom[g + 3], geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7],
+                       geom[g + 8], f32)  # fmt: skip
         return _ahead(t, t_min)
     # Extension point: a mesh group (one object, many faces) would call
     # engine.bvh.bvh_nearest here and report its face.
@@ -127,36 +132,37 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
     for _ in range(max_bounces):
         # Nearest hit, scanned in the scene's group order: the first of equal t wins.
         best, row = INF, -1
-        for j in range(len(info)):
-            kind, method, obj = info[j][0], info[j][1], info[j][2]
-            g = geom[j]
+        for j in range(len(info) // 3):
+            kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
+            g = WIDTH * j
             if exclude and obj == last:
                 # Met again only where its kind says: a sphere left inwards at its far root.
                 t = INF
                 if kind == SPHERE and inward:
-                    t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz,
-                                       g[0], g[1], g[2], g[3], f32)[1]  # fmt: skip
+                    t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
+                                       geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
             else:
-                t = _root(kind, method, g, ox, oy, oz, dx, dy, dz, t_min, f32)
+                t = _root(kind, method, geom, g, ox, oy, oz, dx, dy, dz, t_min, f32)
             if t < best:
                 best, row = t, j
         if row < 0:
             break
-        kind, method, obj = info[row][0], info[row][1], info[row][2]
-        g = geom[row]
+        kind, method, obj = info[3 * row], info[3 * row + 1], info[3 * row + 2]
+        g = WIDTH * row
         if exclude and obj == last:  # a sphere met again was measured from p1
             ox, oy, oz = p1x, p1y, p1z
         # Hit point and outward normal.
         if kind == SPHERE:
             px, py, pz, rx, ry, rz = k.sphere_surface(method, ox, oy, oz, dx, dy, dz, best,
-                                                      g[0], g[1], g[2], g[3], f32)  # fmt: skip
+                                                      geom[g], geom[g + 1], geom[g + 2],
+                                                      geom[g + 3], f32)  # fmt: skip
             mx, my, mz = k.unit(rx, ry, rz, f32)
         else:
             px = _r(ox + _r(best * dx, f32), f32)
             py = _r(oy + _r(best * dy, f32), f32)
             pz = _r(oz + _r(best * dz, f32), f32)
-            c = 3 if kind == PLANE else 9
-            mx, my, mz = g[c], g[c + 1], g[c + 2]
+            c = g + (3 if kind == PLANE else 9)
+            mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
         # Reflect off mirrors; refract into and out of glass.
         dn = _dot(dx, dy, dz, mx, my, mz, f32)
         nx, ny, nz = (-mx, -my, -mz) if dn > 0 else (mx, my, mz)
