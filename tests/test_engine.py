@@ -20,7 +20,8 @@ import pytest
 import lesson
 from lesson import Plane, Scene, Sphere, Triangle
 from lesson.numerics import catalogue
-from lesson.tracer import kinds, scene as scene_module
+from lesson.tracer import kinds
+from lesson.tracer import scene as scene_module
 
 ROOT = Path(__file__).resolve().parent.parent
 try:

@@ -22,6 +22,9 @@ import lesson  # noqa: E402
 from lesson.numbers import fmt  # noqa: E402
 from lesson.tracer import exercises  # noqa: E402
 
+# Each test runs on both backends (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("each_backend")
+
 ROOT = Path(__file__).resolve().parents[1]
 TRIANGLES, P0, V0 = exercises.TRIANGLES, exercises.P0, exercises.V0
 # The answer printed under exercise 4 on the course sheet, as the sheet prints it.

@@ -13,6 +13,9 @@ from lesson import Plane, Scene, Sphere, Triangle, plane, refraction, sphere, tr
 from lesson.numerics import catalogue, reference, report
 from lesson.tracer.scene import SPAWN
 
+# Each test runs on both backends (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("each_backend")
+
 CASES = catalogue.all_cases()
 DTYPES = (np.float64, np.float32)
 

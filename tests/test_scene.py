@@ -17,6 +17,9 @@ import lesson
 from lesson import refraction, sphere
 from lesson.tracer.scenefile import load_scene
 
+# Each test runs on both backends (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("each_backend")
+
 EPS = np.finfo(float).eps
 
 

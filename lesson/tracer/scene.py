@@ -351,9 +351,7 @@ class Scene:
         return self._packed[key]
 
     def _engine_chunk(self, o, d, max_bounces, keep):
-        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(
-            o.dtype
-        )
+        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(o.dtype)
         n, last = len(o), keep == "last"
         rows = n * (1 if last else max_bounces)
         points, dirs = np.empty((rows, 3)), np.empty((rows, 3))

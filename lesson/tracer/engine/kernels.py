@@ -103,7 +103,11 @@ def _frame(px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
 def _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32):
     """m = f . v / a, l = f - m v and `lesson.sphere._chord2` (r^2 - l.l scaled, k)."""
     m = _r(_dot(fx, fy, fz, vx, vy, vz, f32) / a, f32)
-    lx, ly, lz = _r(fx - _r(m * vx, f32), f32), _r(fy - _r(m * vy, f32), f32), _r(fz - _r(m * vz, f32), f32)
+    lx, ly, lz = (
+        _r(fx - _r(m * vx, f32), f32),
+        _r(fy - _r(m * vy, f32), f32),
+        _r(fz - _r(m * vz, f32), f32),
+    )
     k = _exp(max(_max3(lx, ly, lz), r)) - _top2(f32)
     lx, ly, lz, r = _sc(lx, k, f32), _sc(ly, k, f32), _sc(lz, k, f32), _sc(r, k, f32)
     chord2 = _r(_r(r * r, f32) - _dot(lx, ly, lz, lx, ly, lz, f32), f32)
@@ -150,7 +154,11 @@ def sphere_surface(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, r, f32):
     t = _sc(t, et, f32)
     a = _dot(vx, vy, vz, vx, vy, vz, f32)
     m, chord2, k = _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32)
-    lx, ly, lz = _r(fx - _r(m * vx, f32), f32), _r(fy - _r(m * vy, f32), f32), _r(fz - _r(m * vz, f32), f32)
+    lx, ly, lz = (
+        _r(fx - _r(m * vx, f32), f32),
+        _r(fy - _r(m * vy, f32), f32),
+        _r(fz - _r(m * vz, f32), f32),
+    )
     h = _unscale(_r(math.sqrt(_r(max(chord2, 0.0) / a, f32)), f32), k, f32)
     d_near = abs(_r(t - _r(-m - h, f32), f32))
     d_far = abs(_r(t - _r(-m + h, f32), f32))
@@ -200,7 +208,11 @@ def unit(x, y, z, f32):
 def reflect(vx, vy, vz, nx, ny, nz, f32):
     """`lesson.reflection.reflect_unit`: v - 2 (v . n) n."""
     s = _r(2 * _dot(vx, vy, vz, nx, ny, nz, f32), f32)
-    return _r(vx - _r(s * nx, f32), f32), _r(vy - _r(s * ny, f32), f32), _r(vz - _r(s * nz, f32), f32)
+    return (
+        _r(vx - _r(s * nx, f32), f32),
+        _r(vy - _r(s * ny, f32), f32),
+        _r(vz - _r(s * nz, f32), f32),
+    )
 
 
 @jit
