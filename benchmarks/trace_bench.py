@@ -1,23 +1,36 @@
-"""How fast the tracer is: trace_many against a Python loop over trace.
+"""How fast the tracer is, numpy against numba, and how much memory trace_many takes.
 
-    python benchmarks/trace_bench.py [--rays 100000] [--loop-rays 2000]
+    python benchmarks/trace_bench.py [--rays 100000] [--loop-rays 2000] [--memory-rays 1000000]
 
-Prints rays per second of `Scene.trace_many` on the exercise-6 scene (three
-mirror spheres, a bundle of rays around its aim), of a Python loop calling
-`Scene.trace` once per ray, and their ratio, all measured in this run; then
-the time of one `trace` call on exercise 4. The loop is timed on a subset
-(`--loop-rays`) and the two are checked to agree ray by ray on that subset.
-Each figure is the best of a few repeats, which is the least noisy estimate on
-a shared machine.
+For each backend (numpy, and numba when it is installed; `Scene(backend=...)`)
+prints rays per second of `Scene.trace_many` on the exercise-6 scene (three
+mirror spheres, a bundle of rays around its aim, every bounce), of
+first hits on the exercise-4 scene, of a Python loop calling `Scene.trace` once
+per ray, and the time of one `trace` call on exercise 4 (its whole 4-bounce
+path); then the ratios numba / numpy, all measured in this run, after checking
+that the backends agree ray by ray. Each figure is the best of a few repeats,
+the least noisy estimate on a shared machine. numba's threads follow its own
+setting (NUMBA_NUM_THREADS); `--threads` sets it.
+
+Last, the memory of `trace_many` on `--memory-rays` rays of exercise 6 with 10
+bounces, each backend in a fresh process: the peak resident set above the
+process's baseline (the rays made and the tracer warmed up), and tracemalloc's
+peak of the arrays allocated during the call.
 """
 
 import argparse
+import json
+import subprocess
+import sys
 import time
 from importlib.resources import files
 
 import numpy as np
 
+from lesson.tracer.scene import _numba_available
 from lesson.tracer.scenefile import load_scene
+
+EXAMPLES = files("lesson") / "examples"
 
 
 def best_of(repeats, fn):
@@ -29,50 +42,126 @@ def best_of(repeats, fn):
     return min(times)
 
 
+def bundle(rays, seed=6):
+    """Exercise 6's scene and `rays` rays around its aim."""
+    scene, p0, v0, max_bounces = load_scene(EXAMPLES / "exercise6.json")
+    rng = np.random.default_rng(seed)
+    v0 = np.asarray(v0, float) / np.linalg.norm(v0)
+    directions = v0 + 0.05 * rng.standard_normal((rays, 3))
+    origins = np.broadcast_to(np.asarray(p0, float), directions.shape)
+    return scene, origins, directions, max_bounces
+
+
+def measure(backend, args):
+    """{figure: value} of one backend."""
+    scene, origins, directions, max_bounces = bundle(args.rays)
+    scene = scene.using(backend)
+    scene.trace_many(origins[:10], directions[:10], max_bounces)  # compile (or load) first
+    out = {"paths": scene.trace_many(origins, directions, max_bounces)}
+    t = best_of(args.repeats, lambda: scene.trace_many(origins, directions, max_bounces))
+    out["many"] = args.rays / t
+    m = args.loop_rays
+    t = best_of(
+        args.repeats,
+        lambda: [scene.trace(o, d, max_bounces) for o, d in zip(origins[:m], directions[:m])],
+    )
+    out["loop"] = m / t
+    scene4, p0, v0, max_bounces4 = load_scene(EXAMPLES / "exercise4.json")
+    scene4 = scene4.using(backend)
+    rng = np.random.default_rng(4)
+    d4 = np.asarray(v0, float) + 0.3 * rng.standard_normal((args.rays, 3))
+    o4 = np.broadcast_to(np.asarray(p0, float), d4.shape)
+    scene4.trace_many(o4[:10], d4[:10], 1)
+    out["first"] = args.rays / best_of(args.repeats, lambda: scene4.trace_many(o4, d4, 1))
+    calls = 500
+    runs = best_of(args.repeats, lambda: [scene4.trace(p0, v0, max_bounces4) for _ in range(calls)])
+    out["one"] = runs / calls
+    return out
+
+
+MEMORY = """
+import json, resource, sys, time, tracemalloc
+import numpy as np
+sys.path.insert(0, {here!r})
+from trace_bench import bundle
+scene, origins, directions, _ = bundle({rays})
+scene = scene.using({backend!r})
+origins = np.ascontiguousarray(origins)
+scene.trace_many(origins[:100], directions[:100], 10)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+tracemalloc.start()
+start = time.perf_counter()
+paths = scene.trace_many(origins, directions, 10)
+seconds = time.perf_counter() - start
+traced = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({{"rss": (peak - base) / 1024, "traced": traced / 2**20, "seconds": seconds,
+                  "events": int(paths.count.sum())}}))
+"""
+
+
+def memory(backend, rays):
+    here = str(__import__("pathlib").Path(__file__).resolve().parent)
+    code = MEMORY.format(here=here, rays=rays, backend=backend)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if proc.returncode:
+        raise SystemExit(proc.stderr)
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rays", type=int, default=100_000)
     parser.add_argument("--loop-rays", type=int, default=2_000)
+    parser.add_argument("--memory-rays", type=int, default=1_000_000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--threads", type=int, default=None, help="numba's thread count")
     args = parser.parse_args()
-    examples = files("lesson") / "examples"
+    backends = ["numpy"] + (["numba"] if _numba_available() else [])
+    if args.threads and "numba" in backends:
+        import numba
 
-    scene, p0, v0, max_bounces = load_scene(examples / "exercise6.json")
-    rng = np.random.default_rng(6)
-    v0 = np.asarray(v0, float) / np.linalg.norm(v0)
-    directions = v0 + 0.05 * rng.standard_normal((args.rays, 3))
-    origins = np.broadcast_to(np.asarray(p0, float), directions.shape)
-
-    paths = scene.trace_many(origins, directions, max_bounces)
-    t_many = best_of(args.repeats, lambda: scene.trace_many(origins, directions, max_bounces))
-    m = args.loop_rays
-    t_loop = best_of(
-        args.repeats,
-        lambda: [scene.trace(o, d, max_bounces) for o, d in zip(origins[:m], directions[:m])],
-    )
-    # The two must agree before their speeds are worth comparing.
-    for i in range(m):
-        one = scene.trace(origins[i], directions[i], max_bounces)
-        assert np.array_equal(one.hits, paths.hits[i, : paths.count[i]]), i
-        np.testing.assert_allclose(one.points, paths.points[i, : paths.count[i]], atol=1e-12)
-
-    many_rate, loop_rate = args.rays / t_many, m / t_loop
+        numba.set_num_threads(args.threads)
+    results = {b: measure(b, args) for b in backends}
+    # The backends must agree before their speeds are worth comparing.
+    ref = results["numpy"]["paths"]
+    for b in backends[1:]:
+        got = results[b]["paths"]
+        assert np.array_equal(got.count, ref.count) and np.array_equal(got.flat_hits, ref.flat_hits)
+        np.testing.assert_allclose(got.flat_points, ref.flat_points, rtol=0, atol=1e-12)
     print(
-        f"exercise 6 scene: {len(scene.objects)} spheres, {args.rays} rays, "
-        f"mean {paths.count.mean():.2f} bounces per ray (max {paths.count.max()})"
+        f"exercise 6 scene: 3 spheres, {args.rays} rays, mean {ref.count.mean():.2f} "
+        f"bounces per ray (max {ref.count.max()})"
     )
-    print(f"  trace_many            {many_rate:12,.0f} rays/s   ({t_many:.3f} s)")
-    print(f"  loop over trace       {loop_rate:12,.0f} rays/s   ({t_loop:.3f} s for {m} rays)")
-    print(f"  ratio                 {many_rate / loop_rate:12.1f} x")
-
-    scene4, p0, v0, max_bounces = load_scene(examples / "exercise4.json")
-    calls = 500
-    t_one = (
-        best_of(args.repeats, lambda: [scene4.trace(p0, v0, max_bounces) for _ in range(calls)])
-        / calls
+    rows = (
+        ("many", "exercise 6, trace_many, every bounce", "rays/s"),
+        ("first", "exercise 4 scene, trace_many, first hit", "rays/s"),
+        ("loop", "Python loop over trace (exercise 6)", "rays/s"),
+        ("one", "exercise 4, one trace (4 bounces)", "us"),
     )
-    bounces = len(scene4.trace(p0, v0, max_bounces))
-    print(f"exercise 4: one trace call ({bounces} bounces) {t_one * 1e6:10.1f} us")
+    print(
+        f"  {'':44}"
+        + "".join(f"{b:>14}" for b in backends)
+        + ("   numba/numpy" * (len(backends) > 1))
+    )
+    for key, label, unit in rows:
+        vals = [results[b][key] for b in backends]
+        shown = [f"{v * 1e6:11.1f} us" if unit == "us" else f"{v:>11,.0f}/s" for v in vals]
+        ratio = ""
+        if len(vals) > 1:
+            ratio = f"{vals[0] / vals[1] if unit == 'us' else vals[1] / vals[0]:12.1f} x"
+        print(f"  {label:44}" + "".join(f"{s:>14}" for s in shown) + f"   {ratio}")
+    if args.memory_rays:
+        print(
+            f"trace_many, {args.memory_rays} rays of exercise 6, 10 bounces (fresh process each):"
+        )
+        for b in backends:
+            m = memory(b, args.memory_rays)
+            print(
+                f"  {b:6} peak RSS above baseline {m['rss']:7.1f} MiB, tracemalloc peak "
+                f"{m['traced']:7.1f} MiB, {m['events']} events, {m['seconds']:.2f} s"
+            )
 
 
 if __name__ == "__main__":

@@ -152,7 +152,8 @@ METHOD_SETS = [
 def test_random_scenes_agree(seed, methods, spawn, dtype):
     objects, p0, v0 = random_scene(seed, methods)
     a, b = both(objects, p0.astype(dtype), v0.astype(dtype), 30, spawn=spawn, methods=methods)
-    assert a.count.sum() > 300  # the rays do bounce around
+    # The rays do bounce around: some beyond the engine's first pass (traced again).
+    assert a.count.sum() > 300 and a.count.max() > scene_module.ENGINE_SLOTS
     assert np.any(a.flat_events == scene_module.REFRACT)
     assert_same(a, b)
 

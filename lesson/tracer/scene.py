@@ -69,6 +69,8 @@ KEEP = ("all", "last")
 # about this many event slots.
 CHUNK_PAIRS = 1 << 14
 CHUNK_SLOTS = 1 << 18
+# The compiled path's first pass keeps room for this many events per ray.
+ENGINE_SLOTS = 8
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
@@ -201,6 +203,7 @@ class Scene:
             if getattr(obj, "kind", None) not in KINDS:
                 raise _validate.InputError(f"objects[{k}] must be a {_kind_names()}, got {obj!r}")
         methods = dict(methods or {})
+        self.methods = methods
         for kind, method in methods.items():
             allowed = KINDS[kind].METHODS if kind in KINDS else ()
             if method not in allowed:
@@ -227,6 +230,10 @@ class Scene:
         self._glass = np.array(glass + [np.nan]) if any(np.isfinite(glass)) else None
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
+
+    def using(self, backend):
+        """The same scene (objects, methods, spawn rule) traced by `backend`."""
+        return Scene(self.objects, self.methods, self.spawn, self.t_min, backend)
 
     def trace(self, p0, v0, max_bounces=100):
         """Follow one ray from p0 along v0 for up to `max_bounces` events."""
@@ -283,7 +290,7 @@ class Scene:
         arrays joined one field at a time (so that the peak is the answer plus
         one field, not twice the answer)."""
         if self.backend == "numba":
-            width = 1 if keep == "last" else max(max_bounces, 1)
+            width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, CHUNK_SLOTS // width)
             trace = self._engine_chunk
         else:
@@ -351,24 +358,52 @@ class Scene:
         return self._packed[key]
 
     def _engine_chunk(self, o, d, max_bounces, keep):
-        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(o.dtype)
-        n, last = len(o), keep == "last"
-        rows = n * (1 if last else max_bounces)
-        points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
-        hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
+        """[points, directions, hits, events, count] of rays o, d, by the engine.
+
+        Each ray gets ENGINE_SLOTS rows of output at first (most rays end within
+        a few bounces); the rays that filled theirs are traced again from the
+        start with room for max_bounces, so that no output is padded to the
+        longest path. The same rays give the same answers either time."""
+        dtype, last = o.dtype, keep == "last"
+        o = np.ascontiguousarray(o, dtype=np.float64)
+        d = np.ascontiguousarray(d, dtype=np.float64)
+        if last or max_bounces <= ENGINE_SLOTS:
+            out = self._engine_run(o, d, max_bounces, last, dtype)
+            return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype)
+        first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype)
+        again = first[4] == ENGINE_SLOTS
+        if not again.any():
+            return _ragged(first, first[4], dtype)
+        second = self._engine_run(o[again], d[again], max_bounces, False, dtype)
+        count = first[4].copy()
+        count[again] = second[4]
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
+        parts = (
+            (_ragged(first, np.where(again, 0, first[4]), dtype), ~again),
+            (_ragged(second, second[4], dtype), again),
+        )
+        flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in parts[0][0][:4]]
+        for part, rays in parts:
+            at = _positions(start[rays], count[rays])
+            for f, x in zip(flat, part[:4]):
+                f[at] = x
+        return [*flat, count]
+
+    def _engine_run(self, o, d, bounces, last, dtype):
+        """The engine's padded output for rays o, d (float64 holding `dtype`):
+        [points (n, w, 3), directions, hits (n, w), events, count (n,)], w = 1 if
+        last else bounces."""
+        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(dtype)
+        n, width = len(o), 1 if last else bounces
+        points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
+        hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
         count = np.empty(n, dtype=int)
         tracer.trace_rays(
-            np.ascontiguousarray(o, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64),
-            geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces, last,
-            o.dtype == np.float32, points, dirs, hits, events, count,
+            o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, bounces, last,
+            dtype == np.float32, points.reshape(-1, 3), dirs.reshape(-1, 3),
+            hits.reshape(-1), events.reshape(-1), count,
         )  # fmt: skip
-        kept = np.minimum(count, 1) if last else count
-        if rows:
-            width = rows // n
-            mask = (np.arange(width) < kept[:, None]).ravel()
-            points, dirs, hits, events = points[mask], dirs[mask], hits[mask], events[mask]
-        return [points.astype(o.dtype, copy=False), dirs.astype(o.dtype, copy=False), hits,
-                events, count]  # fmt: skip
+        return [points, dirs, hits, events, count]
 
     def _engine_one(self, p0, v0, max_bounces):
         python = self.backend != "numba"
@@ -480,6 +515,20 @@ class Scene:
         # ... and round each coordinate one float further from p1.
         away = np.where(offset > 0, np.inf, np.where(offset < 0, -np.inf, po))
         return np.nextafter(po, away.astype(dtype))
+
+
+def _ragged(out, kept, dtype):
+    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`."""
+    points, dirs, hits, events, count = out
+    mask = np.arange(points.shape[1]) < kept[:, None]
+    return [points[mask].astype(dtype, copy=False), dirs[mask].astype(dtype, copy=False),
+            hits[mask], events[mask], count]  # fmt: skip
+
+
+def _positions(start, counts):
+    """The flat rows start[i], ..., start[i] + counts[i] - 1 of each i, concatenated."""
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return np.repeat(start - first, counts) + np.arange(int(counts.sum()))
 
 
 def _backend(backend):

@@ -73,21 +73,18 @@ def _ahead(t, t_min):
 
 
 @jit
-def _root(kind, method, geom, g, ox, oy, oz, dx, dy, dz, t_min, f32):
-    """The first root t > t_min of the ray o + t d at the object whose parameters
-    start at geom[g], +inf for none."""
+def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, dz, t_min, f32):
+    """The first root t > t_min of the ray o + t d at the object of parameters a0...,
+    +inf for none. (Scalars only: an array passed here would be reference-counted
+    at every call, from every thread.)"""
     if kind == SPHERE:
-        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
-                                geom[g + 2], geom[g + 3], f32)  # fmt: skip
+        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, f32)
         return t1 if t1 > t_min else _ahead(t2, t_min)
     if kind == PLANE:
-        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1], geom[g + 2],
-                      geom[g + 3], geom[g + 4], geom[g + 5], f32)  # fmt: skip
+        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, f32)
         return _ahead(t, t_min)
     if kind == TRIANGLE:
-        t = triangle_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1], geom[g + 2],
-                       geom[g + 3], geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7],
-                       geom[g + 8], f32)  # fmt: skip
+        t = triangle_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, a6, a7, a8, f32)
         return _ahead(t, t_min)
     # Extension point: a mesh group (one object, many faces) would call
     # engine.bvh.bvh_nearest here and report its face.
@@ -142,7 +139,9 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
                     t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
                                        geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
             else:
-                t = _root(kind, method, geom, g, ox, oy, oz, dx, dy, dz, t_min, f32)
+                t = _root(kind, method, geom[g], geom[g + 1], geom[g + 2], geom[g + 3],
+                          geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8],
+                          ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
             if t < best:
                 best, row = t, j
         if row < 0:
