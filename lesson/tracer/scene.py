@@ -398,10 +398,10 @@ class Scene:
         points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
         hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
         count = np.empty(n, dtype=int)
-        tracer.trace_rays(
+        tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, bounces, last,
-            dtype == np.float32, points.reshape(-1, 3), dirs.reshape(-1, 3),
-            hits.reshape(-1), events.reshape(-1), count,
+            points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1), events.reshape(-1),
+            count,
         )  # fmt: skip
         return [points, dirs, hits, events, count]
 
@@ -414,10 +414,9 @@ class Scene:
         points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
         hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
         o, d = p0.tolist(), v0.tolist()
-        k = tracer.trace_ray(
+        k = tracer.trace_one(p0.dtype == np.float32)(
             o[0], o[1], o[2], d[0], d[1], d[2], geom, info, glass, spawn, t_min, extent,
-            delta_f, gamma, max_bounces, False, p0.dtype == np.float32, points, dirs, hits,
-            events, 0,
+            delta_f, gamma, max_bounces, points, dirs, hits, events,
         )  # fmt: skip
         return Path(
             p0,

@@ -40,13 +40,16 @@ REFLECT, REFRACT, TIR = 0, 1, 2
 WIDTH = 12
 
 if COMPILED and os.environ.get("LESSON_NUMBA", "") != "0":
-    from numba import njit, prange
+    from numba import literally, njit, prange
 
     def _parallel(fn):
         return njit(cache=True, parallel=True)(fn)
 
 else:  # plain Python: the same loop, one ray after another
     prange = range
+
+    def literally(x):
+        return x
 
     def _parallel(fn):
         return fn
@@ -187,12 +190,62 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
 
 
 @_parallel
-def trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-               keep_last, f32, points, dirs, hits, events, count):  # fmt: skip
+def _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                keep_last, f32, points, dirs, hits, events, count):  # fmt: skip
     """`trace_ray` for every ray of o, d (N, 3); ray i writes from row i * width of the
     outputs, width = 1 with keep_last, else max_bounces."""
+    # f32 a constant of the compiled code: float64's is free of float32's roundings.
+    literally(f32)
     width = 1 if keep_last else max_bounces
     for i in prange(len(o)):
         count[i] = trace_ray(o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], geom, info,
                              glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
                              keep_last, f32, points, dirs, hits, events, i * width)  # fmt: skip
+
+
+# The entry points, one per dtype: f32 fixed inside compiled code (asked for
+# with `literally` at each call from Python, it would cost milliseconds).
+@jit
+def _trace_rays64(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                  keep_last, points, dirs, hits, events, count):  # fmt: skip
+    _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                keep_last, False, points, dirs, hits, events, count)  # fmt: skip
+
+
+@jit
+def _trace_rays32(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                  keep_last, points, dirs, hits, events, count):  # fmt: skip
+    _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
+                keep_last, True, points, dirs, hits, events, count)  # fmt: skip
+
+
+@jit
+def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f, gamma,
+               max_bounces, f32, points, dirs, hits, events):  # fmt: skip
+    literally(f32)
+    return trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+                     gamma, max_bounces, False, f32, points, dirs, hits, events, 0)  # fmt: skip
+
+
+@jit
+def _trace_one64(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+                 gamma, max_bounces, points, dirs, hits, events):  # fmt: skip
+    return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+                      gamma, max_bounces, False, points, dirs, hits, events)  # fmt: skip
+
+
+@jit
+def _trace_one32(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+                 gamma, max_bounces, points, dirs, hits, events):  # fmt: skip
+    return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
+                      gamma, max_bounces, True, points, dirs, hits, events)  # fmt: skip
+
+
+def trace_rays(f32):
+    """The compiled tracer of many rays for float32 (f32) or float64 rays."""
+    return _trace_rays32 if f32 else _trace_rays64
+
+
+def trace_one(f32):
+    """The tracer of one ray (`trace_ray` from row 0) for float32 (f32) or float64."""
+    return _trace_one32 if f32 else _trace_one64
