@@ -1,10 +1,10 @@
 """Fixtures shared by the tests."""
 
-import importlib.util
-
 import pytest
 
-HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+from lesson.tracer.scene import _numba_available
+
+HAVE_NUMBA = _numba_available()
 
 
 @pytest.fixture(

@@ -24,10 +24,8 @@ from lesson.tracer import kinds
 from lesson.tracer import scene as scene_module
 
 ROOT = Path(__file__).resolve().parent.parent
-try:
-    import numba
-except ImportError:  # the suite also runs without numba
-    numba = None
+# Installed and not switched off (LESSON_NUMBA=0): the suite also runs without it.
+numba = pytest.importorskip("numba") if scene_module._numba_available() else None
 needs_numba = pytest.mark.skipif(numba is None, reason="numba is not installed")
 DTYPES = [np.float64, np.float32]
 ULPS = 4

@@ -5,6 +5,12 @@ numpy expression intersects every ray with every plane, another every sphere,
 another every triangle: a scene runs only the kernels of the kinds it holds,
 and refraction only if it holds glass. `trace` follows one ray, `trace_many`
 an array of rays through the same code, so both give the same answers.
+That is the numpy backend; it works through the rays in chunks of about
+CHUNK_PAIRS ray-object pairs, so its memory does not grow with the objects.
+The numba backend (`lesson.tracer.engine`, the default when numba is
+installed) follows each ray to its end through scalar kernels that are the
+numpy ones written out for one ray, making the same decisions below. Results
+(`Paths`) are stored ragged, every event once.
 
 Leaving a surface without hitting it again
 ------------------------------------------
