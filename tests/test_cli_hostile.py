@@ -564,14 +564,20 @@ def test_trapped_ray_beyond_the_limit_is_refused():
 
 def test_ctrl_c_is_one_line_and_status_130(tmp_path):
     path = tmp_path / "trapped.json"
-    path.write_text(json.dumps({**TRAPPED, "max_bounces": MAX_BOUNCES}))
+    # Far triangles that are never hit but tested at every bounce: slow enough
+    # in every backend's one-ray path to be interrupted.
+    far = [
+        {"type": "triangle", "q1": [50 + k, 0, 0], "q2": [51 + k, 0, 0], "q3": [50 + k, 1, 0]}
+        for k in range(400)
+    ]
+    trapped = {**TRAPPED, "objects": TRAPPED["objects"] + far, "max_bounces": MAX_BOUNCES}
+    path.write_text(json.dumps(trapped))
     code = (
         "import sys, lesson.cli\n"
         "sys.stderr.write('ready\\n'); sys.stderr.flush()\n"
         f"raise SystemExit(lesson.cli.main(['trace', {str(path)!r}]))\n"
     )
-    # The numpy backend: the compiled one traces the 100000 bounces in a blink
-    # (and a signal waits for compiled code to return).
+    # The numpy backend: a signal waits for compiled code to return.
     env = {**ENV, "LESSON_BACKEND": "numpy"}
     proc = subprocess.Popen(
         [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE

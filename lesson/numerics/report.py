@@ -157,6 +157,44 @@ def time_method(case, method, dtype, n, repeat=3):
     return best(big, 1) / n, best(one, 200)
 
 
+def _case_object(case, method):
+    """The case's surface as a scene object (sphere, plane or triangle) using `method`."""
+    x = case.inputs
+    args = {
+        "sphere": ("center", "r"),
+        "plane": ("a", "n"),
+        "triangle": ("q1", "q2", "q3"),
+    }[case.kind]
+    return case.surface(*(x[a] for a in args), method=method)
+
+
+def time_compiled(case, method, dtype, n, repeat=3):
+    """(seconds per ray, seconds for one ray) of the compiled backend on the case's
+    rays: `Scene(backend="numba")`, its first hit (the whole tracer's step, not the
+    kernel alone), best of `repeat`; None without numba."""
+    from ..tracer.scene import _numba_available
+
+    if not _numba_available() or case.kind not in SURFACES:
+        return None
+    scene = Scene([_case_object(case, method)], backend="numba")
+    big, one = _batch(case, dtype, n), case.cast(dtype)
+    p0, v0 = np.ascontiguousarray(big["p0"]), big["v0"]
+    with np.errstate(all="ignore"):
+        scene.trace_many(p0[:2], v0[:2], 1)  # compile (or load) first
+        many = min(_seconds(lambda: scene.trace_many(p0, v0, 1)) for _ in range(repeat))
+        single = min(
+            _seconds(lambda: [scene.trace(one["p0"], one["v0"], 1) for _ in range(200)])
+            for _ in range(repeat)
+        )
+    return many / n, single / 200
+
+
+def _seconds(fn):
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
 # === The whole report === #
 
 
@@ -199,22 +237,24 @@ def build(quick=False, rays=None, progress=None):
             for method in KINDS[case.kind]:
                 rows.append(measure(case, method, dtype, ref, cond))
             bar.step(f"{case.kind} {case.name}")
-    timing = []
+    timing, compiled = [], []  # numpy kernels; the compiled backend's tracer
     for kind, case in timed.items():
         for dtype in DTYPES:
             for method in KINDS[kind]:
                 m = n // 10 if method in case.subject.slow else n
                 many, one = time_method(case, method, dtype, m, repeat=1 if quick else 3)
-                timing.append(
-                    {
-                        "kind": kind,
-                        "method": method,
-                        "dtype": np.dtype(dtype).name,
-                        "per_ray": many,
-                        "one_ray": one,
-                        "rays": m,
-                    }
-                )
+                row = {
+                    "kind": kind,
+                    "method": method,
+                    "dtype": np.dtype(dtype).name,
+                    "per_ray": many,
+                    "one_ray": one,
+                    "rays": m,
+                }
+                timing.append(row)
+                fast = time_compiled(case, method, dtype, m, repeat=1 if quick else 3)
+                if fast is not None:
+                    compiled.append({**row, "per_ray": fast[0], "one_ray": fast[1]})
             bar.step(f"timing {kind}")
     seam_rows = []
     for seam in seams:
@@ -251,6 +291,7 @@ def build(quick=False, rays=None, progress=None):
         "catalogue": listing,
         "cases": rows,
         "timing": timing,
+        "compiled": compiled,
         "seams": seam_rows,
         "paths": path_rows,
     }

@@ -78,6 +78,21 @@ def render(results):
             f"| {r['kind']} | {r['method']} | {r['dtype']} | "
             f"{r['per_ray'] * 1e9:.1f} ns | {r['one_ray'] * 1e6:.1f} us |"
         )
+    if results.get("compiled"):
+        out += [
+            "",
+            'The compiled backend (numba, `Scene(backend="numba")`) on the same rays: '
+            "a scene of the case's surface, the tracer's first hit (kernel, hit point, "
+            "reflection and the ragged result), on numba's threads.",
+            "",
+            "| kind | method | dtype | per ray, many rays | one ray (Scene.trace) |",
+            "|---|---|---|---|---|",
+        ]
+        for r in results["compiled"]:
+            out.append(
+                f"| {r['kind']} | {r['method']} | {r['dtype']} | "
+                f"{r['per_ray'] * 1e9:.1f} ns | {r['one_ray'] * 1e6:.1f} us |"
+            )
     out += [
         "",
         "## Seams: rays through shared edges and vertices",
@@ -213,6 +228,12 @@ def plot(results, path):
                 x, y = tm["per_ray"] * 1e9, max(err, unit[dtype] / 8)
                 xs.append(x)
                 ax.loglog(x, y, marker, color=f"C{k}", markersize=10, markeredgecolor="black")
+                for tc in results.get("compiled", []):
+                    if (tc["kind"], tc["method"], tc["dtype"]) == (kind, method, dtype):
+                        # The compiled backend: the same answers (tests/test_engine.py), its time.
+                        xs.append(tc["per_ray"] * 1e9)
+                        ax.loglog(xs[-1], y, marker, color=f"C{k}", markersize=10,
+                                  markerfacecolor="none", markeredgewidth=1.5)  # fmt: skip
                 star = " *" if method == report.DEFAULTS[kind] else ""
                 # Labels fan out to the right, one line per method and dtype,
                 # so that points on top of each other stay readable.
@@ -242,6 +263,18 @@ def plot(results, path):
         Line2D([], [], marker="o", ls="", color="grey", markeredgecolor="black", label="float64"),
         Line2D([], [], marker="s", ls="", color="grey", markeredgecolor="black", label="float32"),
     ]
+    if results.get("compiled"):
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="o",
+                ls="",
+                color="grey",
+                markerfacecolor="none",
+                label="compiled (numba)",
+            )  # fmt: skip
+        )
     fig.legend(handles=handles, loc="upper right", fontsize=9)
     fig.suptitle(
         "What robustness costs: worst error on the well-conditioned stiff cases "
