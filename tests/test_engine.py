@@ -61,8 +61,8 @@ def test_the_engine_numbers_its_rules_as_the_scene_does():
         scene_module.REFRACT,
         scene_module.TIR,
     )
-    assert set(tracer.KIND_IDS) == set(kinds.KINDS)
-    for kind, ids in tracer.METHOD_ID.items():
+    assert set(tracer.KIND_IDS) == set(scene_module.ENGINE_KINDS) <= set(kinds.KINDS)
+    for kind, ids in tracer.METHOD_ID.items():  # every method of every kind it knows
         assert set(ids) == set(kinds.KINDS[kind].METHODS)
 
 

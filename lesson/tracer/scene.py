@@ -69,6 +69,9 @@ SPAWN = ("exclude", "offset", "t_min")
 # what "auto" means, e.g. to run the numpy path where numba is installed.
 BACKENDS = ("auto", "numpy", "numba")
 KEEP = ("all", "last")
+# The kinds the compiled tracer knows (`lesson.tracer.engine.tracer.KIND_IDS`);
+# a scene with another kind is traced by numpy under backend="auto".
+ENGINE_KINDS = ("sphere", "plane", "triangle")
 # The numpy path traces rays in chunks of about this many ray-object pairs
 # (measured fastest: the arrays of a chunk stay in the cache), so its memory
 # does not grow with the number of objects; the compiled path in chunks of
@@ -236,6 +239,14 @@ class Scene:
         self._glass = np.array(glass + [np.nan]) if any(np.isfinite(glass)) else None
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
+        other = sorted({obj.kind for obj in self.objects} - set(ENGINE_KINDS))
+        if other and self.backend == "numba":
+            if backend == "numba":
+                raise _validate.InputError(
+                    f'backend="numba" does not trace {", ".join(other)} objects yet; '
+                    'use backend="numpy"'
+                )
+            self.backend = "numpy"
 
     def using(self, backend):
         """The same scene (objects, methods, spawn rule) traced by `backend`."""
@@ -272,7 +283,8 @@ class Scene:
         start to start + len(Paths)), so that only one chunk's events are held."""
         o, d = self._rays(origins, directions)
         max_bounces, keep = _bounces(max_bounces), _keep(keep)
-        chunk = _bounces(chunk) or 1
+        if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+            raise _validate.InputError(f"chunk must be an integer >= 1, got {chunk!r}")
         for start in range(0, len(o), chunk):
             yield start, self._flat(o[start : start + chunk], d[start : start + chunk],
                                     max_bounces, keep)  # fmt: skip
