@@ -196,7 +196,7 @@ def padded_by_hand(scene, o, d, max_bounces):
     dirs = np.full((n, b, 3), np.nan, dtype=o.dtype)
     hits, events = np.full((n, b), -1), np.full((n, b), -1, dtype=np.int8)
     count = np.zeros(n, dtype=int)
-    for k, (idx, p, v, obj, ev) in enumerate(records):
+    for k, (idx, p, v, obj, ev, _face) in enumerate(records):
         points[idx, k], dirs[idx, k], hits[idx, k], events[idx, k] = p, v, obj, ev
         count[idx] += 1
     return points, dirs, hits, events, count

@@ -405,3 +405,130 @@ def test_packed_bvhs_answer_as_each_alone():
         for i in range(0, 300, 7):
             ti, ki = bvh.bvh_nearest(*packed.arrays(), 2, *o[i], *d[i], np.inf, -1, False, roots[j])
             assert (ti, ki) == (t[i], k[i])
+
+
+# === Meshes in the compiled per-ray tracer against the numpy one === #
+
+needs_numba = pytest.mark.skipif(
+    not lesson.tracer.scene._numba_available(), reason="numba is not installed"
+)
+OCTAHEDRON = (
+    np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]]),
+    np.array(
+        [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]]
+    ),  # fmt: skip
+)
+
+
+def _assert_same_paths(a, b, extent, ulps=4):
+    """The same decisions (objects, events, faces) and points within a few ulps. Under
+    "exclude" numpy meets the mesh just left again from p1, the engine from the
+    backed-up origin (skipping that face): the point then moves sideways by up to
+    the spawn delta per such bounce, SPAWN_ULPS units of the scene's size."""
+    from lesson.tracer.scene import SPAWN_ULPS
+
+    assert np.array_equal(a.count, b.count)
+    assert np.array_equal(a.flat_hits, b.flat_hits)
+    assert np.array_equal(a.flat_events, b.flat_events)
+    assert np.array_equal(a.flat_faces, b.flat_faces)
+    x, y = a.flat_points, b.flat_points
+    assert x.dtype == y.dtype
+    k = (np.arange(len(x)) - np.repeat(a.offsets[:-1], a.kept))[:, None]  # bounces before
+    eps = np.finfo(x.dtype).eps
+    tol = ulps * np.spacing(np.maximum(np.abs(x), np.abs(y))) + SPAWN_ULPS * eps * extent * k
+    assert np.all(np.abs(x - y) <= tol)
+    scale = np.spacing(np.maximum(np.abs(a.flat_directions), np.abs(b.flat_directions)))
+    off = np.abs(a.flat_directions - b.flat_directions)
+    assert np.all(off <= ulps * scale + SPAWN_ULPS * eps * k)
+
+
+def _mesh_scenes():
+    v, f = _icosphere(2)
+    ico = Mesh(v @ _rotation(1).T, f)
+    oct_ = Mesh(OCTAHEDRON[0] * 0.8 + [2.5, 0, 0], OCTAHEDRON[1])
+    spheres = [lesson.Sphere([-2.5, 0.3, 0], 0.7), lesson.Sphere([0, 2.6, 0.2], 0.5, glass=1.5)]
+    # objects, the rays' origins at radius r about 0, aimed at points about `aims`
+    return {
+        "icosphere": ([ico], 3.0, [[0, 0, 0]], 0.5),
+        "icosphere inside": ([ico], 0.3, [[0, 0, 0]], 0.5),
+        "octahedron and spheres": (
+            [spheres[0], oct_, spheres[1]],
+            5.0,
+            [[-2.5, 0.3, 0], [2.5, 0, 0], [0, 2.6, 0.2]],
+            0.6,
+        ),
+    }
+
+
+@needs_numba
+@pytest.mark.parametrize("spawn", lesson.tracer.scene.SPAWN)
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("name", ("icosphere", "icosphere inside", "octahedron and spheres"))
+def test_mesh_scenes_trace_the_same_with_numba_and_numpy(name, dtype, spawn):
+    objects, r, aims, spread = _mesh_scenes()[name]
+    rng = np.random.default_rng(7)
+    n = 300
+    o = rng.normal(size=(n, 3))
+    o = r * o / np.linalg.norm(o, axis=1)[:, None]
+    aim = np.array(aims)[rng.integers(len(aims), size=n)] + spread * rng.normal(size=(n, 3))
+    o, d = o.astype(dtype), (aim - o).astype(dtype)
+    a, b = (
+        lesson.Scene(objects, spawn=spawn, backend=backend).trace_many(o, d, 10)
+        for backend in ("numpy", "numba")
+    )
+    assert a.count.sum() > n // 3
+    extent = max(obj.extent() for obj in objects)
+    _assert_same_paths(a, b, extent)
+    meshes = [j for j, obj in enumerate(objects) if isinstance(obj, Mesh)]
+    on_mesh = np.isin(a.flat_hits, meshes)
+    assert np.all((a.flat_faces >= 0) == on_mesh)
+    # One ray, and keep="last", through the engine: the same answers.
+    scene = lesson.Scene(objects, spawn=spawn, backend="numba")
+    path = scene.trace(o[0], d[0], 10)
+    np.testing.assert_array_equal(path.faces, b.path(0).faces)
+    np.testing.assert_array_equal(path.points, b.path(0).points)
+    last = scene.trace_many(o, d, 10, keep="last")
+    np.testing.assert_array_equal(last.flat_faces, b.faces[np.arange(n), b.count - 1][b.count > 0])
+
+
+@needs_numba
+def test_auto_and_numba_trace_meshes():
+    mesh = Mesh(*OCTAHEDRON)
+    assert lesson.Scene([mesh]).backend == "numba"
+    assert lesson.Scene([mesh], backend="numba").backend == "numba"
+    path = lesson.Scene([mesh], backend="numba").trace([0.2, 0.1, 3], [0, 0, -1])
+    hit = mesh.intersect([0.2, 0.1, 3], [0, 0, -1])
+    assert path.hits.tolist() == [0] and path.faces.tolist() == [hit.face] == [0]
+    np.testing.assert_allclose(path.directions[0], hit.direction, rtol=0, atol=1e-15)
+
+
+def test_paths_faces_without_meshes_are_minus_one():
+    paths = lesson.Scene([lesson.Sphere([0, 0, 0], 1)]).trace_many([[0, 0, 3]], [[0, 0, -1]])
+    assert paths.flat_faces.tolist() == [-1] and paths.faces.tolist() == [[-1]]
+    assert paths.path(0).faces.tolist() == [-1]
+
+
+@needs_numba
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("shape", ("octahedron", "icosphere"))
+def test_no_seam_leaks_in_a_numba_scene(shape, dtype):
+    """Rays aimed at the edges and vertices of a closed mirror: from outside every one
+    hits it; from inside none escapes (every bounce meets the mirror again)."""
+    v, f = OCTAHEDRON if shape == "octahedron" else _icosphere(2)
+    v = v @ _rotation(3).T + [0.3, -0.2, 0.1]
+    mesh = Mesh(v.astype(dtype).astype(np.float64), f)
+    edges = np.unique(
+        np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), 1), axis=0
+    )
+    s = np.random.default_rng(0).uniform(0.02, 0.98, size=(len(edges), 1))
+    q = mesh.vertices
+    aim = np.concatenate([q[edges[:, 0]] + s * (q[edges[:, 1]] - q[edges[:, 0]]), q]).astype(dtype)
+    centre = q.mean(axis=0)
+    r = np.random.default_rng(1)
+    p_out = (centre + 3 * (aim - centre) + 0.1 * r.normal(size=aim.shape)).astype(dtype)
+    p_in = (centre + 0.2 * r.normal(size=aim.shape)).astype(dtype)
+    scene = lesson.Scene([mesh], backend="numba")
+    out = scene.trace_many(p_out, aim - p_out, 1)
+    assert np.all(out.count == 1), f"{np.sum(out.count == 0)} leaks of {len(out)}"
+    inside = scene.trace_many(p_in, aim - p_in, 20)
+    assert np.all(inside.count == 20), f"{np.sum(inside.count < 20)} leaks of {len(inside)}"

@@ -71,7 +71,7 @@ BACKENDS = ("auto", "numpy", "numba")
 KEEP = ("all", "last")
 # The kinds the compiled tracer knows (`lesson.tracer.engine.tracer.KIND_IDS`);
 # a scene with another kind is traced by numpy under backend="auto".
-ENGINE_KINDS = ("sphere", "plane", "triangle")
+ENGINE_KINDS = ("sphere", "plane", "triangle", "mesh")
 # The numpy path traces rays in chunks of about this many ray-object pairs
 # (measured fastest: the arrays of a chunk stay in the cache), so its memory
 # does not grow with the number of objects; the compiled path in chunks of
@@ -97,7 +97,8 @@ class Path:
     """One ray's events: `points` (k, 3) where it hit (p0 not included),
     `directions` (k, 3) the unit directions leaving each event, `hits` (k,) the
     index in `scene.objects` of the object hit, `events` (k,) "reflect",
-    "refract" or "tir" (total internal reflection)."""
+    "refract" or "tir" (total internal reflection), `faces` (k,) the face of a
+    mesh hit (`Hit.face`), -1 at other objects."""
 
     p0: np.ndarray
     v0: np.ndarray
@@ -105,6 +106,11 @@ class Path:
     directions: np.ndarray
     hits: np.ndarray
     events: tuple
+    faces: np.ndarray = None
+
+    def __post_init__(self):
+        if self.faces is None:
+            object.__setattr__(self, "faces", np.full(len(self.hits), -1))
 
     def __len__(self):
         return len(self.hits)
@@ -126,9 +132,12 @@ class Paths:
     each ray. With `keep="last"` only each ray's last event is stored (`kept`
     is then 0 or 1 per ray, `count` still the number of events).
 
-    `points`, `directions` (N, B, 3) with NaN after a ray's last event, `hits`
-    and `events` (N, B) with -1 there (events as indices into EVENTS) are the
-    padded views, built when first asked for.
+    `flat_faces` (E,) is the face of a mesh hit (numbered as given, `Hit.face`),
+    -1 for an event at any other object.
+
+    `points`, `directions` (N, B, 3) with NaN after a ray's last event, `hits`,
+    `events` and `faces` (N, B) with -1 there (events as indices into EVENTS) are
+    the padded views, built when first asked for.
     """
 
     flat_points: np.ndarray
@@ -139,10 +148,13 @@ class Paths:
     origins: np.ndarray
     v0: np.ndarray
     kept: np.ndarray = None
+    flat_faces: np.ndarray = None
 
     def __post_init__(self):
         if self.kept is None:
             object.__setattr__(self, "kept", self.count)
+        if self.flat_faces is None:
+            object.__setattr__(self, "flat_faces", np.full(len(self.flat_hits), -1))
 
     def __len__(self):
         return len(self.count)
@@ -174,6 +186,10 @@ class Paths:
     def events(self):
         return self._padded(self.flat_events, -1, np.int8)
 
+    @functools.cached_property
+    def faces(self):
+        return self._padded(self.flat_faces, -1, int)
+
     def path(self, i):
         """Ray i as a `Path` (its last event only, if traced with keep="last")."""
         a, b = self.offsets[i], self.offsets[i + 1]
@@ -184,6 +200,7 @@ class Paths:
             self.flat_directions[a:b],
             self.flat_hits[a:b].astype(int),
             tuple(EVENTS[e] for e in self.flat_events[a:b]),
+            self.flat_faces[a:b].astype(int),
         )
 
 
@@ -318,21 +335,22 @@ class Scene:
                  for a in range(0, len(o), size)]  # fmt: skip
         if not parts:
             fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
-                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int),
+                      np.empty(0, int)]  # fmt: skip
         elif len(parts) == 1:
             fields = parts[0]
         else:
             fields = []
-            for k in range(5):
+            for k in range(6):
                 fields.append(np.concatenate([p[k] for p in parts]))
                 for p in parts:
                     p[k] = None
-        points, dirs, hits, events, count = fields
+        points, dirs, hits, events, count, faces = fields
         kept = np.minimum(count, 1) if keep == "last" else None
-        return Paths(points, dirs, hits, events, count, o, d, kept)
+        return Paths(points, dirs, hits, events, count, o, d, kept, faces)
 
     def _numpy_chunk(self, o, d, max_bounces, keep):
-        """[points, directions, hits, events, count] of rays o, d, ragged, by `_run`."""
+        """[points, directions, hits, events, count, faces] of rays o, d, ragged, by `_run`."""
         records = self._run(o, d, max_bounces)
         count = np.zeros(len(o), dtype=int)
         for idx, *_ in records:
@@ -343,13 +361,15 @@ class Scene:
         dirs = np.empty((total, 3), dtype=o.dtype)
         hits = np.empty(total, dtype=int)
         events = np.empty(total, dtype=np.int8)
-        for k, (idx, p, v, obj, ev) in enumerate(records):
+        faces = np.empty(total, dtype=int)
+        for k, (idx, p, v, obj, ev, face) in enumerate(records):
             at = start[idx] + k
-            points[at], dirs[at], hits[at], events[at] = p, v, obj, ev
+            points[at], dirs[at], hits[at], events[at], faces[at] = p, v, obj, ev, face
         if keep == "last":
             last = (start + count - 1)[count > 0]
             points, dirs, hits, events = points[last], dirs[last], hits[last], events[last]
-        return [points, dirs, hits, events, count]
+            faces = faces[last]
+        return [points, dirs, hits, events, count, faces]
 
     # === The compiled (or plain Python) per-ray tracer: lesson.tracer.engine === #
 
@@ -359,7 +379,7 @@ class Scene:
         if key not in self._packed:
             from .engine import tracer
 
-            geom, info = tracer.pack(self._groups, dtype)
+            geom, info, meshes = tracer.pack(self._groups, dtype)
             glass = np.full(len(self.objects) + 1, np.nan)
             if self._glass is not None:
                 glass = self._glass.astype(np.float64)
@@ -372,11 +392,12 @@ class Scene:
             gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
             t_min = float(dt(self.t_min)) if self.spawn == "t_min" else 0.0
             consts = (t_min, float(dt(self.extent)), float(SPAWN_ULPS * eps), float(gamma))
-            self._packed[key] = (tracer, geom, info, glass, SPAWN.index(self.spawn), *consts)
+            self._packed[key] = (tracer, geom, info, glass, SPAWN.index(self.spawn), *consts,
+                                 meshes)  # fmt: skip
         return self._packed[key]
 
     def _engine_chunk(self, o, d, max_bounces, keep):
-        """[points, directions, hits, events, count] of rays o, d, by the engine.
+        """[points, directions, hits, events, count, faces] of rays o, d, by the engine.
 
         Each ray gets ENGINE_SLOTS rows of output at first (most rays end within
         a few bounces); the rays that filled theirs are traced again from the
@@ -400,41 +421,44 @@ class Scene:
             (_ragged(first, np.where(again, 0, first[4]), dtype), ~again),
             (_ragged(second, second[4], dtype), again),
         )
-        flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in parts[0][0][:4]]
+        fields = [*parts[0][0][:4], parts[0][0][5]]
+        flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in fields]
         for part, rays in parts:
             at = _positions(start[rays], count[rays])
-            for f, x in zip(flat, part[:4]):
+            for f, x in zip(flat, [*part[:4], part[5]]):
                 f[at] = x
-        return [*flat, count]
+        return [*flat[:4], count, flat[4]]
 
     def _engine_run(self, o, d, bounces, last, dtype):
         """The engine's padded output for rays o, d (float64 holding `dtype`):
-        [points (n, w, 3), directions, hits (n, w), events, count (n,)], w = 1 if
+        [points (n, w, 3), directions, hits (n, w), events, count (n,), faces (n, w)], w = 1 if
         last else bounces."""
-        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(dtype)
+        (tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma,
+         meshes) = self._engine_args(dtype)  # fmt: skip
         n, width = len(o), 1 if last else bounces
         points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
         hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
         count = np.empty(n, dtype=int)
+        faces = np.empty((n, width), dtype=int)
         tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, bounces, last,
             points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1), events.reshape(-1),
-            count,
+            count, meshes, faces.reshape(-1),
         )  # fmt: skip
-        return [points, dirs, hits, events, count]
+        return [points, dirs, hits, events, count, faces]
 
     def _engine_one(self, p0, v0, max_bounces):
         python = self.backend != "numba"
-        tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma = self._engine_args(
-            p0.dtype, python
-        )
+        (tracer, geom, info, glass, spawn, t_min, extent, delta_f, gamma,
+         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
         rows = max(max_bounces, 1)
         points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
         hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
+        faces = np.empty(rows, dtype=int)
         o, d = p0.tolist(), v0.tolist()
         k = tracer.trace_one(p0.dtype == np.float32)(
             o[0], o[1], o[2], d[0], d[1], d[2], geom, info, glass, spawn, t_min, extent,
-            delta_f, gamma, max_bounces, points, dirs, hits, events,
+            delta_f, gamma, max_bounces, points, dirs, hits, events, meshes, faces,
         )  # fmt: skip
         return Path(
             p0,
@@ -443,6 +467,7 @@ class Scene:
             dirs[:k].astype(p0.dtype),
             hits[:k],
             tuple(EVENTS[e] for e in events[:k].tolist()),
+            faces[:k],
         )
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
@@ -484,11 +509,14 @@ class Scene:
                     o = np.where(again[:, None], p1, o)
             # Hit point and outward normal, group by group.
             point, n_out = np.empty_like(o), np.empty_like(o)
+            face = np.full(len(idx), -1)
             for g in self._groups:
                 mine = np.isin(obj, g.index) if len(self._groups) > 1 else slice(None)
-                point[mine], n_out[mine] = g.kind.surface(
-                    o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]], g.method
-                )
+                args = (o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]],
+                        g.method)  # fmt: skip
+                point[mine], n_out[mine] = g.kind.surface(*args)
+                if g.kind.kind == "mesh":
+                    face[mine] = g.kind.faces_hit(*args)
             # Reflect off mirrors; refract into and out of glass.
             n = np.where((dot(d, n_out) > 0)[:, None], -n_out, n_out)  # faces the ray
             v1 = reflect_unit(d, n)
@@ -501,7 +529,7 @@ class Scene:
                     eta = np.where(entering, 1 / index[glass], index[glass]).astype(o.dtype)
                     v1[glass], tir = refraction.snell(d[glass], n[glass], eta)
                     event[glass] = np.where(tir, TIR, REFRACT)
-            records.append((idx, point, v1, obj, event))
+            records.append((idx, point, v1, obj, event, face))
             last, inward, p1 = obj, dot(v1, n_out) < 0, point
             o = self._spawn(point, d, v1, n, o)
             d = v1
@@ -536,10 +564,10 @@ class Scene:
 
 def _ragged(out, kept, dtype):
     """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`."""
-    points, dirs, hits, events, count = out
+    points, dirs, hits, events, count, faces = out
     mask = np.arange(points.shape[1]) < kept[:, None]
     return [points[mask].astype(dtype, copy=False), dirs[mask].astype(dtype, copy=False),
-            hits[mask], events[mask], count]  # fmt: skip
+            hits[mask], events[mask], count, faces[mask]]  # fmt: skip
 
 
 def _positions(start, counts):

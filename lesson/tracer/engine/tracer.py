@@ -14,24 +14,31 @@ The scene comes packed (`pack`), both flattened (rows of views would cost
 reference counting in the inner loop): `geom` (M, 12) float64 holds each object's
 stacked parameters (`Surface.stack`, columns side by side: a sphere's
 center and r, a plane's point and normal, a triangle's q1 q2 q3 and normal),
-`info` (M, 3) its kind, method id and index in the scene. A kind the loop does
-not know (a mesh group with its BVH, for one) is the extension point marked
-below.
+`info` (M, 3) its kind, method id and index in the scene. A mesh is one row
+(its tree's root in the packed BVH of the scene's meshes, the offset of its
+faces in the per-face arrays) and is scanned with `engine.bvh.bvh_nearest`
+up to the best t so far (ties: the earlier object, then the lower face); the
+face hit is kept per event, its normal the face's, and under "exclude" the
+ray skips exactly the face it just left, from the backed-up origin (numpy's
+`Mesh.again` measures from p1, skipping the faces whose plane passes within
+delta: the points then differ by up to delta per such bounce).
 """
 
 import os
 
 import numpy as np
 
+from . import bvh as _bvh
 from . import kernels as k
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, jit, triangle_t
 
-SPHERE, PLANE, TRIANGLE = 0, 1, 2
-KIND_IDS = {"sphere": SPHERE, "plane": PLANE, "triangle": TRIANGLE}
+SPHERE, PLANE, TRIANGLE, MESH = 0, 1, 2, 3
+KIND_IDS = {"sphere": SPHERE, "plane": PLANE, "triangle": TRIANGLE, "mesh": MESH}
 METHOD_ID = {
     "sphere": k.SPHERE_METHODS,
     "plane": k.PLANE_METHODS,
     "triangle": METHOD_IDS,
+    "mesh": METHOD_IDS,
 }
 # The positions in `lesson.tracer.scene.SPAWN` and `EVENTS` (the scene imports
 # this module, not the other way round; tests/test_engine.py checks them).
@@ -56,18 +63,48 @@ else:  # plain Python: the same loop, one ray after another
 
 
 def pack(groups, dtype):
-    """(geom, info) of a scene's `_Group`s, in the groups' order, geometry in `dtype`
-    and then float64 (a float32 scene's values, held exactly)."""
-    rows, info = [], []
+    """(geom, info, meshes) of a scene's `_Group`s, in the groups' order, geometry in
+    `dtype` and then float64 (a float32 scene's values, held exactly).
+
+    A mesh is one row: geom holds its tree's root in the packed BVH and the
+    offset of its faces in the packed per-face arrays. `meshes` is the packed
+    BVH's arrays (`bvh.pack`), then each kept face's unit normal (F, 3) in
+    `dtype` and its number as given (F,), mesh after mesh (dummies for none)."""
+    rows, info, trees, normals, given = [], [], [], [], []
+    faces = 0
+    dt = np.dtype(dtype)
     for g in groups:
-        arrays = g.arrays(np.dtype(dtype))
-        cols = np.column_stack([a.reshape(len(g.index), -1) for a in arrays])
-        rows.append(np.pad(cols.astype(np.float64), ((0, 0), (0, WIDTH - cols.shape[1]))))
         kind = KIND_IDS[g.kind.kind]
         method = METHOD_ID[g.kind.kind][g.method]
+        if kind == MESH:
+            meshes = g.arrays(dt)[0]
+            cols = np.zeros((len(meshes), 2))
+            for j, mesh in enumerate(meshes):
+                cols[j] = len(trees), faces
+                trees.append(mesh.bvh(dt))
+                normals.append(mesh.normals.astype(dt).astype(np.float64))
+                given.append(mesh.face_index)
+                faces += len(mesh)
+        else:
+            arrays = g.arrays(dt)
+            cols = np.column_stack([a.reshape(len(g.index), -1) for a in arrays])
+        rows.append(np.pad(cols.astype(np.float64), ((0, 0), (0, WIDTH - cols.shape[1]))))
         info += [(kind, method, int(j)) for j in g.index]
     geom = np.concatenate(rows) if rows else np.zeros((0, WIDTH))
-    return np.ascontiguousarray(geom).ravel(), np.array(info, dtype=np.int64).ravel()
+    geom = np.ascontiguousarray(geom)
+    if trees:
+        tree, roots = _bvh.pack(trees)
+        mesh_rows = geom[:, 0][np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH]
+        geom[np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH, 0] = roots[
+            mesh_rows.astype(np.int64)
+        ]
+        arrays = (*tree.arrays(), np.concatenate(normals), np.concatenate(given))
+    else:  # never read: the loop meets no mesh
+        z3, zi = np.zeros((1, 3)), np.zeros((1, 3), dtype=np.int64)
+        arrays = (z3, z3, zi, z3, z3, z3, np.zeros(1, dtype=np.int64), z3,
+                  np.zeros(1, dtype=np.int64))  # fmt: skip
+    arrays = tuple(np.ascontiguousarray(a) for a in arrays)
+    return geom.ravel(), np.array(info, dtype=np.int64).ravel(), arrays
 
 
 @jit
@@ -89,9 +126,7 @@ def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, 
     if kind == TRIANGLE:
         t = triangle_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, a6, a7, a8, f32)
         return _ahead(t, t_min)
-    # Extension point: a mesh group (one object, many faces) would call
-    # engine.bvh.bvh_nearest here and report its face.
-    return INF
+    return INF  # a mesh is scanned by trace_ray itself (it needs the BVH's arrays)
 
 
 @jit
@@ -122,19 +157,33 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
 
 @jit
 def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-              gamma, max_bounces, keep_last, f32, points, dirs, hits, events, base):  # fmt: skip
+              gamma, max_bounces, keep_last, f32, points, dirs, hits, events, base,
+              nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face, normals,
+              given, faces):  # fmt: skip
     """Follow one ray; write its events from row `base` of the outputs (each over the
     last one with keep_last). Returns the number of events."""
-    last, inward = -1, False
+    last, inward, last_face = -1, False, -1
     p1x, p1y, p1z = ox, oy, oz
     exclude = spawn == EXCLUDE
     count = 0
     for _ in range(max_bounces):
         # Nearest hit, scanned in the scene's group order: the first of equal t wins.
-        best, row = INF, -1
+        best, row, face = INF, -1, -1
         for j in range(len(info) // 3):
             kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
             g = WIDTH * j
+            if kind == MESH:
+                # Its nearest face before the best so far (ties: the lower face); under
+                # "exclude" the face just left is skipped (flat: never met again).
+                skip = last_face if exclude and obj == last else -1
+                t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
+                                        tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
+                                        best, skip, f32, int(geom[g]))  # fmt: skip
+                if t <= t_min:  # as numpy: the mesh's nearest face, if beyond t_min
+                    t = INF
+                if t < best:
+                    best, row, face = t, j, f
+                continue
             if exclude and obj == last:
                 # Met again only where its kind says: a sphere left inwards at its far root.
                 t = INF
@@ -151,7 +200,7 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
             break
         kind, method, obj = info[3 * row], info[3 * row + 1], info[3 * row + 2]
         g = WIDTH * row
-        if exclude and obj == last:  # a sphere met again was measured from p1
+        if exclude and obj == last and kind != MESH:  # a sphere met again: from p1
             ox, oy, oz = p1x, p1y, p1z
         # Hit point and outward normal.
         if kind == SPHERE:
@@ -163,8 +212,12 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
             px = _r(ox + _r(best * dx, f32), f32)
             py = _r(oy + _r(best * dy, f32), f32)
             pz = _r(oz + _r(best * dz, f32), f32)
-            c = g + (3 if kind == PLANE else 9)
-            mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
+            if kind == MESH:
+                c = int(geom[g + 1]) + face
+                mx, my, mz = normals[c, 0], normals[c, 1], normals[c, 2]
+            else:
+                c = g + (3 if kind == PLANE else 9)
+                mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
         # Reflect off mirrors; refract into and out of glass.
         dn = _dot(dx, dy, dz, mx, my, mz, f32)
         nx, ny, nz = (-mx, -my, -mz) if dn > 0 else (mx, my, mz)
@@ -180,6 +233,8 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
         points[at, 0], points[at, 1], points[at, 2] = px, py, pz
         dirs[at, 0], dirs[at, 1], dirs[at, 2] = vx, vy, vz
         hits[at], events[at] = obj, event
+        last_face = face if kind == MESH else -1
+        faces[at] = given[int(geom[g + 1]) + face] if kind == MESH else -1
         count += 1
         last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
         p1x, p1y, p1z = px, py, pz
@@ -191,7 +246,7 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, d
 
 @_parallel
 def _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                keep_last, f32, points, dirs, hits, events, count):  # fmt: skip
+                keep_last, f32, points, dirs, hits, events, count, mesh, faces):  # fmt: skip
     """`trace_ray` for every ray of o, d (N, 3); ray i writes from row i * width of the
     outputs, width = 1 with keep_last, else max_bounces."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
@@ -200,45 +255,49 @@ def _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, m
     for i in prange(len(o)):
         count[i] = trace_ray(o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], geom, info,
                              glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                             keep_last, f32, points, dirs, hits, events, i * width)  # fmt: skip
+                             keep_last, f32, points, dirs, hits, events, i * width, mesh[0],
+                             mesh[1], mesh[2], mesh[3], mesh[4], mesh[5], mesh[6], mesh[7],
+                             mesh[8], faces)  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
 # with `literally` at each call from Python, it would cost milliseconds).
 @jit
 def _trace_rays64(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                  keep_last, points, dirs, hits, events, count):  # fmt: skip
+                  keep_last, points, dirs, hits, events, count, mesh, faces):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                keep_last, False, points, dirs, hits, events, count)  # fmt: skip
+                keep_last, False, points, dirs, hits, events, count, mesh, faces)  # fmt: skip
 
 
 @jit
 def _trace_rays32(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                  keep_last, points, dirs, hits, events, count):  # fmt: skip
+                  keep_last, points, dirs, hits, events, count, mesh, faces):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, spawn, t_min, extent, delta_f, gamma, max_bounces,
-                keep_last, True, points, dirs, hits, events, count)  # fmt: skip
+                keep_last, True, points, dirs, hits, events, count, mesh, faces)  # fmt: skip
 
 
 @jit
 def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f, gamma,
-               max_bounces, f32, points, dirs, hits, events):  # fmt: skip
+               max_bounces, f32, points, dirs, hits, events, mesh, faces):  # fmt: skip
     literally(f32)
     return trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-                     gamma, max_bounces, False, f32, points, dirs, hits, events, 0)  # fmt: skip
+                     gamma, max_bounces, False, f32, points, dirs, hits, events, 0, mesh[0],
+                     mesh[1], mesh[2], mesh[3], mesh[4], mesh[5], mesh[6], mesh[7], mesh[8],
+                     faces)  # fmt: skip
 
 
 @jit
 def _trace_one64(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-                 gamma, max_bounces, points, dirs, hits, events):  # fmt: skip
+                 gamma, max_bounces, points, dirs, hits, events, mesh, faces):  # fmt: skip
     return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-                      gamma, max_bounces, False, points, dirs, hits, events)  # fmt: skip
+                      gamma, max_bounces, False, points, dirs, hits, events, mesh, faces)  # fmt: skip
 
 
 @jit
 def _trace_one32(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-                 gamma, max_bounces, points, dirs, hits, events):  # fmt: skip
+                 gamma, max_bounces, points, dirs, hits, events, mesh, faces):  # fmt: skip
     return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, spawn, t_min, extent, delta_f,
-                      gamma, max_bounces, True, points, dirs, hits, events)  # fmt: skip
+                      gamma, max_bounces, True, points, dirs, hits, events, mesh, faces)  # fmt: skip
 
 
 def trace_rays(f32):
