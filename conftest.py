@@ -11,6 +11,8 @@ nbval's own collection is used instead (for example
 
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent
 SOLUTIONS = ROOT / "solutions"
 SANITIZE = ROOT / "tests" / "nbval_sanitize.cfg"
@@ -41,8 +43,31 @@ def pytest_collect_file(file_path, parent):
 
 
 def pytest_collection_modifyitems(config, items):
-    import pytest
-
     for item in items:
         if Path(str(item.path)).parent == SOLUTIONS:
             item.add_marker(pytest.mark.notebooks)
+
+
+# === Both backends of the tracer === #
+
+
+def _have_numba():
+    from lesson.tracer.scene import _numba_available
+
+    return _numba_available()
+
+
+@pytest.fixture(
+    params=[
+        "numpy",
+        pytest.param("numba", marks=pytest.mark.skipif(not _have_numba(), reason="no numba")),
+    ]
+)
+def each_backend(request, monkeypatch):
+    """Run the test once per backend: every `Scene(backend="auto")` in it is that one.
+
+    Here rather than in tests/conftest.py: a second conftest module under tests/
+    would clash with tests/browser/conftest.py (the folders are not packages).
+    """
+    monkeypatch.setenv("LESSON_BACKEND", request.param)
+    return request.param
