@@ -61,9 +61,15 @@ def test_the_engine_numbers_its_rules_as_the_scene_does():
         scene_module.REFRACT,
         scene_module.TIR,
     )
-    assert set(tracer.KIND_IDS) == set(scene_module.ENGINE_KINDS) <= set(kinds.KINDS)
-    for kind, ids in tracer.METHOD_ID.items():  # every method of every kind it knows
-        assert set(ids) == set(kinds.KINDS[kind].METHODS)
+    branches = {
+        "sphere": tracer.SPHERE,
+        "plane": tracer.PLANE,
+        "triangle": tracer.TRIANGLE,
+        "mesh": tracer.MESH,
+    }
+    assert {name: cls.engine_id for name, cls in kinds.KINDS.items()} == branches
+    for cls in kinds.KINDS.values():  # every method of every kind it knows
+        assert set(tracer.METHOD_ID[cls.engine_id]) == set(cls.METHODS)
 
 
 # === The stiff catalogue === #

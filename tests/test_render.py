@@ -11,7 +11,6 @@ import lesson
 from lesson import Camera, InputError, Plane, Scene, Sphere, render
 from lesson.tracer import exercises
 from lesson.tracer import render as R
-from lesson.tracer.camera import bounds
 
 # === The camera === #
 
@@ -83,7 +82,7 @@ def test_orbit_and_angles():
 def test_framing_sees_every_object(scene):
     cam = Camera.framing(scene, width=32, height=24)
     for obj in scene.objects:
-        lo, hi = bounds(obj)
+        lo, hi = obj.bounds()
         corners = np.array(
             [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
         )

@@ -160,14 +160,8 @@ def time_method(case, method, dtype, n, repeat=3):
 
 
 def _case_object(case, method):
-    """The case's surface as a scene object (sphere, plane or triangle) using `method`."""
-    x = case.inputs
-    args = {
-        "sphere": ("center", "r"),
-        "plane": ("a", "n"),
-        "triangle": ("q1", "q2", "q3"),
-    }[case.kind]
-    return case.surface(*(x[a] for a in args), method=method)
+    """The case's surface as a scene object, made from its inputs `case_args`, using `method`."""
+    return case.surface(*(case.inputs[a] for a in case.surface.case_args), method=method)
 
 
 def time_compiled(case, method, dtype, n, repeat=3):

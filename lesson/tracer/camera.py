@@ -193,24 +193,9 @@ class Camera:
         return cls.around(centre, azimuth, elevation, distance, **kwargs)
 
 
-def bounds(obj):
-    """(lo, hi) corners of the axis-aligned box around one object, or None if it
-    is infinite (a plane)."""
-    if obj.kind == "plane":
-        return None
-    if obj.kind == "sphere":
-        return obj.center - obj.r, obj.center + obj.r
-    for names in (("vertices",), ("q1", "q2", "q3")):
-        if all(hasattr(obj, n) for n in names):
-            pts = np.concatenate([np.reshape(getattr(obj, n), (-1, 3)) for n in names])
-            return pts.min(axis=0), pts.max(axis=0)
-    e = float(obj.extent())  # any other kind: its extent, a cube about the origin
-    return np.full(3, -e), np.full(3, e)
-
-
 def bounding_box(scene):
     """(lo, hi) of the box around every finite object of `scene`, or None if none."""
-    boxes = [b for b in (bounds(obj) for obj in scene.objects) if b is not None]
+    boxes = [b for b in (obj.bounds() for obj in scene.objects) if b is not None]
     if not boxes:
         return None
     return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)

@@ -125,7 +125,7 @@ def shade(scene, origins, directions, paths, max_bounces):
     count, points, dirs, hits, events = _events(paths)
     n, b = hits.shape
     objects = scene.objects
-    flat = np.array([obj.kind == "plane" for obj in objects] + [False])
+    flat = np.array([obj.infinite for obj in objects] + [False])
     # The event where each ray stops: its first on a plane, else after its last.
     on_plane = flat[hits] if b else np.zeros((n, 0), bool)
     stops = on_plane.any(axis=1)
@@ -209,13 +209,13 @@ def _sunlit(scene, p, n):
     blocked = count > 0
     if blocked.any():
         # Another plane is no shadow-caster here: only finite objects cast shadows.
-        flat = np.array([obj.kind == "plane" for obj in scene.objects] + [False])
+        flat = np.array([obj.infinite for obj in scene.objects] + [False])
         blocked &= ~flat[hits[:, 0] if hits.shape[1] else np.full(len(p), -1)]
     return (~blocked).astype(float)
 
 
 def _normal(obj):
-    if obj.kind != "plane":
+    if not obj.infinite:
         return np.zeros(3)
     n = np.asarray(obj.normal, dtype=float)
     return n / np.linalg.norm(n)

@@ -69,9 +69,6 @@ SPAWN = ("exclude", "offset", "t_min")
 # what "auto" means, e.g. to run the numpy path where numba is installed.
 BACKENDS = ("auto", "numpy", "numba")
 KEEP = ("all", "last")
-# The kinds the compiled tracer knows (`lesson.tracer.engine.tracer.KIND_IDS`);
-# a scene with another kind is traced by numpy under backend="auto".
-ENGINE_KINDS = ("sphere", "plane", "triangle", "mesh")
 # The numpy path traces rays in chunks of about this many ray-object pairs
 # (measured fastest: the arrays of a chunk stay in the cache), so its memory
 # does not grow with the number of objects; the compiled path in chunks of
@@ -256,7 +253,9 @@ class Scene:
         self._glass = np.array(glass + [np.nan]) if any(np.isfinite(glass)) else None
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
-        other = sorted({obj.kind for obj in self.objects} - set(ENGINE_KINDS))
+        # A kind the compiled tracer does not know (engine_id None) is traced by
+        # numpy under backend="auto".
+        other = sorted({obj.kind for obj in self.objects if obj.engine_id is None})
         if other and self.backend == "numba":
             if backend == "numba":
                 raise _validate.InputError(

@@ -407,7 +407,7 @@ def _object(item, where, base=None):
             + (f"; missing {missing}" if missing else "")
             + (f"; unknown {_short(sorted(extra), 200)}" if extra else "")
         )
-    if kind == "mesh":
+    if cls.mesh_fields:
         return _mesh(item, where, base)
     args = {}
     for key in sorted(given):

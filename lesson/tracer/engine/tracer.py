@@ -33,12 +33,12 @@ from . import kernels as k
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, jit, triangle_t
 
 SPHERE, PLANE, TRIANGLE, MESH = 0, 1, 2, 3
-KIND_IDS = {"sphere": SPHERE, "plane": PLANE, "triangle": TRIANGLE, "mesh": MESH}
+# Per branch (a kind's `engine_id`), the ids of its methods.
 METHOD_ID = {
-    "sphere": k.SPHERE_METHODS,
-    "plane": k.PLANE_METHODS,
-    "triangle": METHOD_IDS,
-    "mesh": METHOD_IDS,
+    SPHERE: k.SPHERE_METHODS,
+    PLANE: k.PLANE_METHODS,
+    TRIANGLE: METHOD_IDS,
+    MESH: METHOD_IDS,
 }
 # The positions in `lesson.tracer.scene.SPAWN` and `EVENTS` (the scene imports
 # this module, not the other way round; tests/test_engine.py checks them).
@@ -74,8 +74,8 @@ def pack(groups, dtype):
     faces = 0
     dt = np.dtype(dtype)
     for g in groups:
-        kind = KIND_IDS[g.kind.kind]
-        method = METHOD_ID[g.kind.kind][g.method]
+        kind = g.kind.engine_id
+        method = METHOD_ID[kind][g.method]
         if kind == MESH:
             meshes = g.arrays(dt)[0]
             cols = np.zeros((len(meshes), 2))

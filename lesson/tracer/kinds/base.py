@@ -36,6 +36,12 @@ from ... import _validate
 
 class Surface:
     kind = None
+    # Its scene-file fields are arrays or a mesh file (read by scenefile's mesh reader),
+    # not numbers and 3-vectors.
+    mesh_fields = False
+    infinite = False  # a plane: no bounding box; the renderer's floor
+    case_args = ()  # the catalogue case's inputs that make the surface, in order
+    engine_id = None  # the compiled tracer's branch for the kind; None: numpy only
     METHODS = ()
     default = textbook = None
     fields, optional, vectors, nullable = (), (), (), ()
@@ -85,6 +91,12 @@ class Surface:
         return normal
 
     # === Figures === #
+
+    def bounds(self):
+        """(lo, hi), the corners of the axis-aligned box around the surface; None if
+        it is infinite. Any kind: at least the cube of its extent about the origin."""
+        e = float(self.extent())
+        return np.full(3, -e), np.full(3, e)
 
     def contains(self, points):
         """Whether each of `points` (k, 3) lies inside: nothing lies inside a flat surface."""

@@ -67,6 +67,8 @@ class Mesh(Surface):
     """
 
     kind = "mesh"
+    mesh_fields = True
+    engine_id = 3  # its branch in the compiled tracer (lesson.tracer.engine.tracer)
     METHODS, default, textbook = triangle.METHODS, "watertight", "solve"
     slow = ("solve",)
     report = False  # the report measures its faces as the triangle kind
@@ -106,6 +108,9 @@ class Mesh(Surface):
 
     def __repr__(self):
         return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"
+
+    def bounds(self):
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
     def extent(self):
         return float(np.max(np.abs(self.vertices)))

@@ -15,6 +15,9 @@ class Plane(Surface):
     """
 
     kind = "plane"
+    infinite = True
+    case_args = ("a", "n")
+    engine_id = 1  # its branch in the compiled tracer (lesson.tracer.engine.tracer)
     METHODS, default, textbook = plane.METHODS, "difference", "textbook"
     fields, vectors = ("point", "normal"), ("point", "normal")
     stacked = ("point", "normal")
@@ -27,6 +30,9 @@ class Plane(Surface):
     def intersect(self, p0, v0):
         p0, v0 = _validate.one_ray(p0, v0)
         return plane.plane_hit(p0, v0, self.point, self.normal, self.method)
+
+    def bounds(self):
+        return None
 
     def extent(self):
         return float(np.max(np.abs(self.point)))

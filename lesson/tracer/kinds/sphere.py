@@ -20,6 +20,8 @@ class Sphere(Surface):
     """
 
     kind = "sphere"
+    case_args = ("center", "r")
+    engine_id = 0  # its branch in the compiled tracer (lesson.tracer.engine.tracer)
     METHODS, default, textbook = sphere.METHODS, "robust", "textbook"
     fields, optional, vectors, nullable = ("center", "r"), ("glass",), ("center",), ("glass",)
     stacked = ("center", "r")
@@ -34,6 +36,9 @@ class Sphere(Surface):
 
     def intersect(self, p0, v0):
         return sphere.intersect_sphere(p0, v0, self.r, self.center, self.method)
+
+    def bounds(self):
+        return self.center - self.r, self.center + self.r
 
     def extent(self):
         return float(np.max(np.abs(self.center)) + self.r)

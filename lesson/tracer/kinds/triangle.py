@@ -15,6 +15,8 @@ class Triangle(Surface):
     """
 
     kind = "triangle"
+    case_args = ("q1", "q2", "q3")
+    engine_id = 2  # its branch in the compiled tracer (lesson.tracer.engine.tracer)
     METHODS, default, textbook = triangle.METHODS, "watertight", "solve"
     slow = ("solve",)
     fields = vectors = ("q1", "q2", "q3")
@@ -32,6 +34,10 @@ class Triangle(Surface):
 
     def intersect(self, p0, v0):
         return triangle.intersect_triangle(p0, v0, self.q1, self.q2, self.q3, self.method)
+
+    def bounds(self):
+        q = np.array([self.q1, self.q2, self.q3])
+        return q.min(axis=0), q.max(axis=0)
 
     def extent(self):
         return float(np.max(np.abs([self.q1, self.q2, self.q3])))
