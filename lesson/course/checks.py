@@ -51,6 +51,8 @@ in several nested loops at once, code that resets SIGALRM itself, and
   problem:  your reflect_dir did not return within 0.2 s on case 1: a loop that never ends, or a long sleep?
 """
 
+import copy
+
 import numpy as np
 
 from ..tracer import exercises
@@ -341,6 +343,9 @@ def check_bounces(bounce_sequence, *, time_limit=None):
             )
         raise _Wrong(f"got {seq}{'...' if len(seq) > len(want) else ''}")
 
+    _warm_up(
+        exercises.triangles_scene(), np.array(exercises.P0, dtype=float)
+    )  # a student may use Scene
     return run_cases(
         "bounce_sequence", bounce_sequence, bounce_cases(), compare, time_limit=time_limit
     )
@@ -469,6 +474,15 @@ def aim_scenes():
     ]
 
 
+def _warm_up(scene, p0):
+    """Trace one ray both ways before the clock starts: on a fresh install the
+    compiled backend compiles on first use (about 10 s, once; then cached), which
+    must not count against the student's time limit."""
+    v0 = np.array([0.0, 0.0, -1.0])
+    scene.trace(p0, v0, max_bounces=1)
+    scene.trace_many(np.array([p0]), v0, max_bounces=1)
+
+
 def check_aim(find_aim, min_each=2, *, time_limit=None):
     """Check `find_aim(scene, p0)` -> a direction v0 off which the ray hits every sphere
     at least `min_each` times (traced by lesson.Scene, up to 100 bounces).
@@ -479,6 +493,7 @@ def check_aim(find_aim, min_each=2, *, time_limit=None):
     """
     cases = []
     for label, scene, p0, hint, hard in aim_scenes():
+        _warm_up(copy.deepcopy(scene), p0)  # a copy: the case's scene stays unpacked
         cases.append(Case(label, {"scene": scene, "p0": p0}, min_each, hint, hard, reveal=False))
 
     def compare(got, case):
