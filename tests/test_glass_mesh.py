@@ -197,16 +197,20 @@ GLASS_SHAPES = {
 }
 
 
+@pytest.mark.parametrize("spawn", ["exclude", "t_min"])
 @pytest.mark.parametrize("shape", sorted(GLASS_SHAPES))
-def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape):
+def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape, spawn):
     """Rays aimed at every edge and vertex, from outside (nearly towards the centre) and
-    from inside: each ray that enters leaves, the crossings alternating in and out."""
+    from inside: each ray that enters leaves, the crossings alternating in and out,
+    under "exclude" and "t_min". ("offset" pushes the origin off the face hit by its
+    rounding error, which at a sharp edge can leave it outside the neighbouring
+    face: the ray then enters again at once. The scene's docstring says so.)"""
     n = 1.5
     base = GLASS_SHAPES[shape]()
     mesh = Mesh(base.vertices @ _rotation(3).T + [0.3, -0.2, 0.1], base.faces, glass=n)
     aims, around = _aims(mesh)
     centre = mesh.vertices.mean(axis=0)
-    scene = Scene([mesh])
+    scene = Scene([mesh], spawn=spawn)
     kept = {False: 0, True: 0}
     for seed in range(3):
         r = np.random.default_rng(seed)
@@ -232,6 +236,27 @@ def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape):
     tried = 3 * len(aims)
     assert kept[False] == tried if shape != "prism" else kept[False] > tried / 2
     assert kept[True] == tried if shape == "icosphere" else kept[True] > 0
+
+
+@pytest.mark.parametrize("glass", [1.5, None])
+def test_t_min_spawn_meets_the_far_side_of_a_mesh(each_backend, glass):
+    """Under spawn="t_min" the face just left is met again at t ~ 0, within t_min; the
+    mesh must then report its next face beyond t_min (not nothing), so that rays
+    through a glass or mirror mesh take the same path as under "exclude"."""
+    mesh = faceted_sphere([0.2, -0.1, 0.3], 1.0, 1, glass=glass)
+    r = np.random.default_rng(7)
+    inside = glass is None  # a mirror ball is traced from inside: it traps the rays
+    p0 = mesh.vertices.mean(axis=0) + (0.2 if inside else 4) * r.normal(size=(400, 3))
+    v0 = mesh.vertices.mean(axis=0) + 0.5 * r.uniform(-1, 1, (400, 3)) - p0
+    paths = {s: Scene([mesh], spawn=s).trace_many(p0, v0, 12) for s in ("exclude", "t_min")}
+    a, b = paths["exclude"], paths["t_min"]
+    assert (a.count > (5 if inside else 1)).mean() > 0.5  # mostly through the mesh
+    np.testing.assert_array_equal(b.count, a.count)
+    np.testing.assert_array_equal(b.flat_hits, a.flat_hits)
+    np.testing.assert_array_equal(b.flat_faces, a.flat_faces)
+    np.testing.assert_array_equal(b.flat_events, a.flat_events)
+    assert np.isfinite(b.flat_points).all()
+    np.testing.assert_allclose(b.flat_points, a.flat_points, atol=1e-9)
 
 
 # === Closed, consistently oriented, outward === #

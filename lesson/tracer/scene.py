@@ -990,7 +990,7 @@ class _Group:
         it just left; p1 is where each ray's last event was (its origin before
         `_spawn`)."""
         arrays = self.arrays(o.dtype)
-        t = _ahead(self.kind.roots(o[:, None], d[:, None], arrays, self.method), t_min)
+        t = self.kind.first_root(o[:, None], d[:, None], arrays, self.method, t_min)
         if own is not None:
             # Keep `own` only for rays that left an object of this group: that
             # object is met again only where its kind says (a flat one never).
@@ -1002,17 +1002,6 @@ class _Group:
                 )
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
-
-
-def _ahead(roots, t_min):
-    """The first of the ascending `roots` beyond t_min, +inf if none. A kernel's
-    roots are > 0 or +inf already, so a single root needs no mask at t_min = 0."""
-    if len(roots) == 1 and not t_min:
-        return roots[0]
-    t = np.inf
-    for root in reversed(roots):
-        t = np.where(root > t_min, root, t)
-    return t
 
 
 def _kind_names():

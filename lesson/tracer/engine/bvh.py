@@ -2,9 +2,9 @@
 
     bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
                 method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False,
-                root=0) -> (t, face)
+                root=0, ..., t_min=0.0) -> (t, face)
 
-The nearest hit 0 < t < t_max of the ray o + t d among the triangles of the
+The nearest hit t_min < t < t_max of the ray o + t d among the triangles of the
 tree whose root node is `root`, and its face; (inf, -1) for none. `skip_face`
 is a face never hit (the one the ray just left: a flat face is never met
 again), -1 for none. Equal t: the lower face wins, as in brute force. Faces
@@ -13,7 +13,7 @@ the faces as given, which skip degenerate ones); the arrays are
 `Mesh.bvh(dtype).arrays()`, or for several meshes in one set of arrays
 `pack([mesh.bvh(dtype) for mesh in meshes])` -> (BVH, roots), mesh j's tree
 starting at node roots[j].
-`nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32)` -> (t (N,), face (N,))
+`nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32, t_min)` -> (t (N,), face (N,))
 loops it over rays. Both numba-compiled when numba is present (see
 `lesson.tracer.engine.triangle`), else plain Python.
 
@@ -219,8 +219,8 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
 def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
                 method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False, root=0,
                 delta=-1.0, normals=_NO_NORMALS, offset=0, px=0.0, py=0.0, pz=0.0,
-                side=0.0):  # fmt: skip
-    """(t, face) of the ray's nearest hit with 0 < t < t_max, (inf, -1) for none.
+                side=0.0, t_min=0.0):  # fmt: skip
+    """(t, face) of the ray's nearest hit with t_min < t < t_max, (inf, -1) for none.
 
     With delta >= 0, for a ray that has just left face `skip_face` of this mesh at
     p (px, py, pz) with d . n = `side` there: a face whose plane passes within
@@ -258,6 +258,8 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                                tri_q1[i, 0], tri_q1[i, 1], tri_q1[i, 2],
                                tri_q2[i, 0], tri_q2[i, 1], tri_q2[i, 2],
                                tri_q3[i, 0], tri_q3[i, 1], tri_q3[i, 2], f32)  # fmt: skip
+                if t <= t_min:  # spawn "t_min": the face just left, met again at t ~ 0
+                    continue
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
                     t_best, f_best = t, f
         else:
@@ -296,7 +298,7 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
 
 @jit
 def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                 method_id, o, d, t_max, skip, f32=False):  # fmt: skip
+                 method_id, o, d, t_max, skip, f32=False, t_min=0.0):  # fmt: skip
     """`bvh_nearest` of each ray o[i] + t d[i]: (t (N,), face (N,))."""
     n = o.shape[0]
     t = np.empty(n, dtype=np.float64)
@@ -305,12 +307,13 @@ def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_fac
         t[i], face[i] = bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
                                     tri_face, method_id, float(o[i, 0]), float(o[i, 1]),
                                     float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
-                                    float(d[i, 2]), t_max[i], skip[i], f32)  # fmt: skip
+                                    float(d[i, 2]), t_max[i], skip[i], f32, 0,
+                                    -1.0, _NO_NORMALS, 0, 0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
     return t, face
 
 
 @jit
-def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False):
+def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False, t_min=0.0):
     """Every ray against every triangle (faces in order): (t (N,), face (N,))."""
     n = o.shape[0]
     t = np.full(n, INF)
@@ -324,7 +327,7 @@ def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False):
                             tri_q1[f, 0], tri_q1[f, 1], tri_q1[f, 2],
                             tri_q2[f, 0], tri_q2[f, 1], tri_q2[f, 2],
                             tri_q3[f, 0], tri_q3[f, 1], tri_q3[f, 2], f32)  # fmt: skip
-            if tf < best:
+            if t_min < tf < best:
                 best, fb = tf, f
         if fb >= 0:
             t[i], face[i] = best, fb

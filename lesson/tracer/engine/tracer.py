@@ -198,13 +198,14 @@ def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, at_glass, seed, ray, sp
                     t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
                                             tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
                                             best, last_face, f32, int(geom[g]), dlt, normals,
-                                            off, p1x, p1y, p1z, side)  # fmt: skip
+                                            off, p1x, p1y, p1z, side, t_min)  # fmt: skip
                 else:
+                    # Its nearest face beyond t_min (under "t_min" the face just left
+                    # is met again at t ~ 0; the one to find lies beyond it).
                     t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
                                             tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
-                                            best, -1, f32, int(geom[g]))  # fmt: skip
-                if t <= t_min:  # as numpy: the mesh's nearest face, if beyond t_min
-                    t = INF
+                                            best, -1, f32, int(geom[g]), -1.0, normals, 0,
+                                            0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
                 if t < best:
                     best, row, face = t, j, f
                 continue

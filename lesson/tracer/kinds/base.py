@@ -18,7 +18,8 @@ stacked, roots, surface, again
     the tracer's kernel: `stacked` names the attributes stacked into arrays
     for a scene group (`stack(objects)`), `roots(o, d, arrays, method)` every
     root t (ascending, +inf for none) of rays (N, 1, 3) at the group's M
-    objects, `surface(o, d, t, arrays, j, method)` the hit point and unit
+    objects, `first_root(..., t_min)` the first of them beyond t_min (a mesh
+    answers it itself: its roots are one per face), `surface(o, d, t, arrays, j, method)` the hit point and unit
     outward normal, `again(...)` the far t at which a ray that has just left
     the surface meets it again (+inf: never, as for a flat surface).
 case_t, case_surface, case_kernel, exact_case, exact_step, exact_normal
@@ -74,6 +75,19 @@ class Surface:
     def stack(cls, objects):
         """The parameters of `objects` (all of this kind), stacked into arrays."""
         return tuple(np.array([getattr(obj, name) for obj in objects]) for name in cls.stacked)
+
+    @classmethod
+    def first_root(cls, o, d, arrays, method, t_min):
+        """The first root t > t_min of rays (N, 1, 3) at each of the group's objects,
+        (N, M), +inf for none. A kernel's roots are > 0 or +inf already, so a
+        single root needs no mask at t_min = 0."""
+        roots = cls.roots(o, d, arrays, method)
+        if len(roots) == 1 and not t_min:
+            return roots[0]
+        t = np.inf
+        for root in reversed(roots):
+            t = np.where(root > t_min, root, t)
+        return t
 
     # `again`'s t is measured from p1 (True: the tracer then takes the hit point
     # from p1), or from the backed-up origin o (False).

@@ -217,7 +217,7 @@ class Mesh(Surface):
         t, k = self._nearest(np.asarray(o), np.asarray(d), method, skip)
         return t, np.where(k >= 0, self.face_index[np.maximum(k, 0)], -1)
 
-    def _nearest(self, o, d, method, skip=None, t_max=None):
+    def _nearest(self, o, d, method, skip=None, t_max=None, t_min=0.0):
         n, dtype = len(o), o.dtype
         skip = np.full(n, -1, dtype=np.int64) if skip is None else skip.astype(np.int64)
         t_max = np.full(n, np.inf) if t_max is None else t_max.astype(np.float64)
@@ -231,11 +231,11 @@ class Mesh(Surface):
             o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
             if big:
                 tree = self.bvh(dtype).arrays()
-                t, k = bvh.nearest_many(*tree, mid, o64, d64, t_max, skip, f32)
+                t, k = bvh.nearest_many(*tree, mid, o64, d64, t_max, skip, f32, t_min)
             else:
-                t, k = bvh.brute_many(*self._q64(dtype), mid, o64, d64, t_max, skip, f32)
+                t, k = bvh.brute_many(*self._q64(dtype), mid, o64, d64, t_max, skip, f32, t_min)
             return t.astype(dtype), k
-        return self._brute_numpy(o, d, method, skip, t_max)
+        return self._brute_numpy(o, d, method, skip, t_max, t_min=t_min)
 
     def _q(self, dtype):
         """The faces' vertices in `dtype` (float32 rays meet the mesh rounded to float32)."""
@@ -254,7 +254,7 @@ class Mesh(Surface):
         return self._cast[key]
 
     def _brute_numpy(self, o, d, method, skip, t_max, near_t=None, delta=None, p1=None,
-                     inward=None):  # fmt: skip
+                     inward=None, t_min=0.0):  # fmt: skip
         """Chunks of rays x faces through `lesson.triangle.triangle_hits`: the nearest t
         (ties: the lowest face). With `near_t`: the face whose t is nearest to it
         (exactly it when it came from the same kernel). With `delta`, `p1` and
@@ -271,7 +271,8 @@ class Mesh(Surface):
                 c = slice(b, b + cols)
                 tc = triangle.triangle_hits(o[r, None], d[r, None], q1[c], q2[c], q3[c], method)[0]
                 faces = np.arange(b, min(m, b + cols))
-                tc = np.where((faces == skip[r, None]) | (tc >= t_max[r, None]), np.inf, tc)
+                drop = (faces == skip[r, None]) | (tc >= t_max[r, None]) | (tc <= t_min)
+                tc = np.where(drop, np.inf, tc)
                 if delta is not None:
                     dist = _plane_distance(p1[r], self.q1[c], self.normals[c])
                     out = d[r].astype(np.float64) @ self.normals[c].T > 0
@@ -299,12 +300,18 @@ class Mesh(Surface):
 
     @staticmethod
     def roots(o, d, arrays, method):
+        return (Mesh.first_root(o, d, arrays, method, 0.0),)
+
+    @classmethod
+    def first_root(cls, o, d, arrays, method, t_min):
+        """Each mesh's nearest face beyond t_min (its roots are one per face: the
+        nearest face alone may lie within t_min, as the face just left does)."""
         meshes = arrays[0]
         o, d = o[:, 0], d[:, 0]
         t = np.empty((len(o), len(meshes)), dtype=o.dtype)
         for j, mesh in enumerate(meshes):
-            t[:, j] = mesh._nearest(o, d, method)[0]
-        return (t,)
+            t[:, j] = mesh._nearest(o, d, method, t_min=t_min)[0]
+        return t
 
     @staticmethod
     def surface(o, d, t, arrays, j, method):
