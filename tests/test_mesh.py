@@ -59,6 +59,38 @@ def test_scalar_kernel_matches_numpy_on_the_catalogue_and_random(method, dtype):
             assert _ulps(s3, t3, dtype) <= 4 or abs(s3 - t3) < 1e-300
 
 
+@pytest.mark.parametrize("scale", [2.0**-400, 1e-150, 1.0, 3e7, 1e150, 2.0**290, 2.0**310])
+def test_the_clear_miss_shortcut_never_drops_a_hit(scale):
+    """The compiled watertight test first asks `_clear_miss` whether rounding can decide
+    the miss at all; it must never say so for a ray the full test counts as a hit.
+    Rays aimed within a few ulps of an edge or a vertex, from origins near and far,
+    at scales across the float range (beyond 2**300 the shortcut stands aside): the
+    kernel, shortcut and all, decides as numpy's triangle_hits does."""
+    rng = np.random.default_rng(int(np.log2(scale)) % 1000)
+    q = rng.normal(size=(300, 3, 3))
+    edge = rng.integers(0, 3, 300)
+    s = rng.uniform(0, 1, (300, 1)) * (rng.random((300, 1)) < 0.8)  # 20 %: a vertex
+    rows = np.arange(300)
+    aim = q[rows, edge] + s * (q[rows, (edge + 1) % 3] - q[rows, edge])
+    aim *= 1 + rng.integers(-4, 5, (300, 3)) * 2.0**-52  # a few ulps either side
+    p0 = aim + rng.normal(size=(300, 3)) * rng.choice([1e-6, 1.0, 1e6], (300, 1))
+    q, aim, p0 = q * scale, aim * scale, p0 * scale
+    v0 = aim - p0
+    assert np.isfinite(q).all() and np.isfinite(v0).all()
+    # (also with no scaling of v0: the kernel scales each direction on its own)
+    t_np = triangle_hits(p0, v0, q[:, 0], q[:, 1], q[:, 2], "watertight")[0]
+    t_sc = np.array([_scalar("watertight", a, b, c, np.float64)[0] for a, b, c in zip(p0, v0, q)])
+    hits = np.isfinite(t_np)
+    assert 0.2 < hits.mean() < 0.8  # near the edges: both answers come up often
+    np.testing.assert_array_equal(np.isfinite(t_sc), hits)
+    np.testing.assert_allclose(t_sc[hits], t_np[hits], rtol=4 * 2.0**-52)
+    # And the shortcut does its job: a clear miss (a ray down past the triangle
+    # (0,0,0) (1,0,0) (0,1,0), from (2, 2, 1)) is caught, within its range.
+    frame = scalar._shear(0.0, 0.0, -1.0, False)[:4]
+    corners = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]]) - [2.0, 2.0, 1.0]
+    assert scalar._clear_miss(*frame, *(corners * scale).ravel()) == (scale <= 2.0**300)
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_scalar_solve_matches_numpy_away_from_the_edges(dtype):
     # LU written out against LAPACK: the same decisions where rounding cannot

@@ -18,7 +18,10 @@ the catalogue's triangle cases and random ones): the same power-of-two
 scaling of the differences (so triangles of any size in the float range
 work), the same order of operations, and for the watertight method the same
 exact edge-function decisions (with float32's redo in float64 of an edge
-function that came out 0). "solve" is LU with partial pivoting written out,
+function that came out 0). In float64 the watertight test first looks without
+the scaling (`_clear_miss`): two edge functions of opposite signs by far more
+than any rounding are a miss whatever the rounding, and most tests are such
+misses; anything closer goes through the full test. "solve" is LU with partial pivoting written out,
 as LAPACK's gesv does it; its decisions agree except where the exact answer
 lies within rounding of an edge.
 
@@ -229,65 +232,83 @@ def _scaled9(p1x, p1y, p1z, o1x, o1y, o1z, p2x, p2y, p2z, o2x, o2y, o2z,
 
 
 @jit
-def _watertight(vx, vy, vz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
-    """`lesson.triangle._watertight` on one ray and triangle: (t1, t2, t3, hit)."""
-    # kz: v's largest |component| (the first of equal ones, as np.argmax).
+def _permute(kz, swap, x, y, z):
+    """(x, y, z) permuted so that the last is component kz, the first two the others
+    in cyclic order, swapped when `swap` (`lesson.triangle._permutation`)."""
+    if kz == 0:
+        a, b, c = y, z, x
+    elif kz == 1:
+        a, b, c = z, x, y
+    else:
+        a, b, c = x, y, z
+    if swap:
+        a, b = b, a
+    return a, b, c
+
+
+@jit
+def _shear(vx, vy, vz, f32):
+    """The watertight test's frame for the ray direction v: (kz, swap, sx, sy, sz)."""
+    # kz: v's largest |component| (the first of equal ones, as np.argmax); x and y
+    # swapped when v_kz < 0, which keeps the winding.
     kz = 0
     if abs(vy) > abs(vx):
         kz = 1
     if abs(vz) > abs(vy if kz == 1 else vx):
         kz = 2
-    # Permute so that z is kz, x and y swapped when v_kz < 0 (keeps the winding).
-    if kz == 0:
-        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
-            vx,
-            vy,
-            vz,
-            ax,
-            ay,
-            az,
-            bx,
-            by,
-            bz,
-            cx,
-            cy,
-            cz,
-        )
-    elif kz == 1:
-        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
-            vy,
-            vz,
-            vx,
-            ay,
-            az,
-            ax,
-            by,
-            bz,
-            bx,
-            cy,
-            cz,
-            cx,
-        )
-    else:
-        vkz, va, vb, akz, aa, ab, bkz, ba, bb, ckz, ca, cb = (
-            vz,
-            vx,
-            vy,
-            az,
-            ax,
-            ay,
-            bz,
-            bx,
-            by,
-            cz,
-            cx,
-            cy,
-        )
-    if vkz < 0:
-        va, vb, aa, ab, ba, bb, ca, cb = vb, va, ab, aa, bb, ba, cb, ca
+    vkz = vx if kz == 0 else (vy if kz == 1 else vz)
+    swap = vkz < 0
+    va, vb, vkz = _permute(kz, swap, vx, vy, vz)
     sz = _r(1 / vkz, f32)
-    sx = _r(va * sz, f32)
-    sy = _r(vb * sz, f32)
+    return kz, swap, _r(va * sz, f32), _r(vb * sz, f32), sz
+
+
+# `_clear_miss`: the float64 edge functions, from vertices within the range below,
+# are within 8 u (|B_x| |C_y| + |B_y| |C_x|) <= 2**-50 N_B N_C of the exact ones (and
+# likewise v, w); a margin of 2**-40 of that, plus room for underflow, leaves no doubt.
+MISS_MARGIN = 2.0**-40
+MISS_RANGE = 2.0**300
+MISS_SLACK, MISS_FLOOR = 2.0**-1000, 2.0**-1060
+
+
+@jit
+def _clear_miss(kz, swap, sx, sy, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Whether the watertight test (float64) is sure to miss the triangle of vertices
+    a, b, c (= q - o, unscaled, as rounded): two edge functions of opposite signs by
+    far more than their rounding error, computed without the scaling, which a power
+    of two leaves exact. False when unsure, or out of the range where the bound
+    holds: the full test then decides. (A cheap first look: most tests miss.)"""
+    aa, ab, akz = _permute(kz, swap, ax, ay, az)
+    ba, bb, bkz = _permute(kz, swap, bx, by, bz)
+    ca, cb, ckz = _permute(kz, swap, cx, cy, cz)
+    Ax, Ay = aa - sx * akz, ab - sy * akz
+    Bx, By = ba - sx * bkz, bb - sy * bkz
+    Cx, Cy = ca - sx * ckz, cb - sy * ckz
+    u = Bx * Cy - By * Cx
+    v = Cx * Ay - Cy * Ax
+    w = Ax * By - Ay * Bx
+    # N: a bound on |X| + |Y| of each sheared vertex (and its rounding).
+    s = abs(sx) + abs(sy)
+    na = abs(aa) + abs(ab) + s * abs(akz)
+    nb = abs(ba) + abs(bb) + s * abs(bkz)
+    nc = abs(ca) + abs(cb) + s * abs(ckz)
+    top = max(na, nb, nc)
+    if not top <= MISS_RANGE:  # too large, or inf / NaN
+        return False
+    slack = MISS_SLACK * top * top + MISS_FLOOR
+    eu = MISS_MARGIN * nb * nc + slack
+    ev = MISS_MARGIN * nc * na + slack
+    ew = MISS_MARGIN * na * nb + slack
+    return (u < -eu or v < -ev or w < -ew) and (u > eu or v > ev or w > ew)
+
+
+@jit
+def _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
+    """`lesson.triangle._watertight` on one ray, in its frame `_shear(v)`, and
+    one triangle: (t1, t2, t3, hit)."""
+    aa, ab, akz = _permute(kz, swap, ax, ay, az)
+    ba, bb, bkz = _permute(kz, swap, bx, by, bz)
+    ca, cb, ckz = _permute(kz, swap, cx, cy, cz)
     Ax = _r(aa - _r(sx * akz, f32), f32)
     Ay = _r(ab - _r(sy * akz, f32), f32)
     Bx = _r(ba - _r(sx * bkz, f32), f32)
@@ -405,10 +426,16 @@ def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
     ev = _exp(_max3(dx, dy, dz))
     vx, vy, vz = _r(_ldexp(dx, -ev), f32), _r(_ldexp(dy, -ev), f32), _r(_ldexp(dz, -ev), f32)
     if method_id == WATERTIGHT:
+        kz, swap, sx, sy, sz = _shear(vx, vy, vz, f32)
+        if not f32 and _clear_miss(kz, swap, sx, sy, q1x - ox, q1y - oy, q1z - oz,
+                                   q2x - ox, q2y - oy, q2z - oz, q3x - ox, q3y - oy,
+                                   q3z - oz):  # fmt: skip
+            return INF, 0.0, 0.0
         ax, ay, az, bx, by, bz, cx, cy, cz, e = _scaled9(
             q1x, q1y, q1z, ox, oy, oz, q2x, q2y, q2z, ox, oy, oz, q3x, q3y, q3z, ox, oy, oz, f32
         )
-        t1, t2, t3, hit = _watertight(vx, vy, vz, ax, ay, az, bx, by, bz, cx, cy, cz, f32)
+        t1, t2, t3, hit = _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz,
+                                      f32)  # fmt: skip
     elif method_id == MOLLER_TRUMBORE:
         sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
             ox,
