@@ -1,6 +1,6 @@
 """The per-ray tracer: each ray followed to its end, rays in parallel over threads.
 
-`trace_ray` makes the decisions of `lesson.tracer.scene.Scene._run` for one
+`trace_range` makes the decisions of `lesson.tracer.scene.Scene._run` for each
 ray (see that module for the spawn rules): the nearest hit over the scene's
 objects, scanned in the order of the scene's groups so that ties go the same
 way; under "exclude" the object just left is skipped, or for a sphere left
@@ -135,7 +135,7 @@ def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, 
     if kind == TRIANGLE:
         t = triangle_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, a6, a7, a8, f32)
         return _ahead(t, t_min)
-    return INF  # a mesh is scanned by trace_ray itself (it needs the BVH's arrays)
+    return INF  # a mesh is scanned by trace_range itself (it needs the BVH's arrays)
 
 
 @jit
@@ -165,131 +165,146 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
 
 
 @jit
-def trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, at_glass, seed, ray, spawn, t_min,
-              extent, delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events,
-              base, nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face, normals,
-              given, faces):  # fmt: skip
-    """Follow one ray; write its events from row `base` of the outputs (each over the
-    last one with keep_last). Returns the number of events.
+def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent,
+                delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count,
+                nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face, normals,
+                given, faces):  # fmt: skip
+    """Follow rays i0 to i1 - 1 of o, d (N, 3): ray i writes its events from row
+    i * width of the outputs (width = 1 with keep_last, each event over the last,
+    else max_bounces) and their number to count[i].
 
-    The index of object j for this ray is glass[at_glass + j] (NaN: a mirror). With
-    seed >= 0 a glass event that is not total internal reflection reflects if
-    `uniform(seed, ray, k)` < the Fresnel R (k the event's number on this ray, from
-    0), else refracts; seed < 0 always refracts."""
-    last, inward, last_face = -1, False, -1
-    p1x, p1y, p1z = ox, oy, oz
+    The index of object j for ray i is glass[i * stride + j] (NaN: a mirror;
+    stride 0: one row for all). With seed >= 0 a glass event that is not total
+    internal reflection reflects if `uniform(seed, ids[i], k)` < the Fresnel R
+    (k the event's number on this ray, from 0), else refracts; seed < 0 always
+    refracts. (A range of rays per call, not one: a call passes every array
+    anew, which cost more than tracing a ray.)"""
+    width = 1 if keep_last else max_bounces
     exclude = spawn == EXCLUDE
-    count = 0
-    for _ in range(max_bounces):
-        # Nearest hit, scanned in the scene's group order: the first of equal t wins.
-        best, row, face = INF, -1, -1
-        for j in range(len(info) // 3):
-            kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
-            g = WIDTH * j
-            if kind == MESH:
-                # Its nearest face before the best so far (ties: the lower face). Under
-                # "exclude", a mesh just left skips the face left and the neighbours
-                # through p1 that the ray leaves to the same side (see bvh_nearest).
+    for i in range(i0, i1):
+        ox, oy, oz = float(o[i, 0]), float(o[i, 1]), float(o[i, 2])
+        dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
+        at_glass, ray, base = i * stride, int(ids[i]), i * width
+        last, inward, last_face = -1, False, -1
+        p1x, p1y, p1z = ox, oy, oz
+        n_events = 0
+        for _ in range(max_bounces):
+            # Nearest hit, scanned in the scene's group order: the first of equal t wins.
+            best, row, face = INF, -1, -1
+            for j in range(len(info) // 3):
+                kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
+                g = WIDTH * j
+                if kind == MESH:
+                    # Its nearest face before the best so far (ties: the lower face). Under
+                    # "exclude", a mesh just left skips the face left and the neighbours
+                    # through p1 that the ray leaves to the same side (see bvh_nearest).
+                    if exclude and obj == last:
+                        off = int(geom[g + 1])
+                        c = off + last_face
+                        side = _dot(dx, dy, dz, normals[c, 0], normals[c, 1], normals[c, 2], f32)
+                        dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
+                        t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
+                                                tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
+                                                best, last_face, f32, int(geom[g]), dlt, normals,
+                                                off, p1x, p1y, p1z, side, t_min)  # fmt: skip
+                    else:
+                        # Its nearest face beyond t_min (under "t_min" the face just left
+                        # is met again at t ~ 0; the one to find lies beyond it).
+                        t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
+                                                tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
+                                                best, -1, f32, int(geom[g]), -1.0, normals, 0,
+                                                0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
+                    if t < best:
+                        best, row, face = t, j, f
+                    continue
                 if exclude and obj == last:
-                    off = int(geom[g + 1])
-                    c = off + last_face
-                    side = _dot(dx, dy, dz, normals[c, 0], normals[c, 1], normals[c, 2], f32)
-                    dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
-                    t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
-                                            tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
-                                            best, last_face, f32, int(geom[g]), dlt, normals,
-                                            off, p1x, p1y, p1z, side, t_min)  # fmt: skip
+                    # Met again only where its kind says: a sphere left inwards at its far root.
+                    t = INF
+                    if kind == SPHERE and inward:
+                        t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
+                                           geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
                 else:
-                    # Its nearest face beyond t_min (under "t_min" the face just left
-                    # is met again at t ~ 0; the one to find lies beyond it).
-                    t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
-                                            tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
-                                            best, -1, f32, int(geom[g]), -1.0, normals, 0,
-                                            0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
+                    t = _root(kind, method, geom[g], geom[g + 1], geom[g + 2], geom[g + 3],
+                              geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8],
+                              ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
                 if t < best:
-                    best, row, face = t, j, f
-                continue
-            if exclude and obj == last:
-                # Met again only where its kind says: a sphere left inwards at its far root.
-                t = INF
-                if kind == SPHERE and inward:
-                    t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
-                                       geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
+                    best, row = t, j
+            if row < 0:
+                break
+            kind, method, obj = info[3 * row], info[3 * row + 1], info[3 * row + 2]
+            g = WIDTH * row
+            if exclude and obj == last and kind != MESH:  # a sphere met again: from p1
+                ox, oy, oz = p1x, p1y, p1z
+            # Hit point and outward normal.
+            if kind == SPHERE:
+                px, py, pz, rx, ry, rz = k.sphere_surface(method, ox, oy, oz, dx, dy, dz, best,
+                                                          geom[g], geom[g + 1], geom[g + 2],
+                                                          geom[g + 3], f32)  # fmt: skip
+                mx, my, mz = k.unit(rx, ry, rz, f32)
             else:
-                t = _root(kind, method, geom[g], geom[g + 1], geom[g + 2], geom[g + 3],
-                          geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8],
-                          ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
-            if t < best:
-                best, row = t, j
-        if row < 0:
-            break
-        kind, method, obj = info[3 * row], info[3 * row + 1], info[3 * row + 2]
-        g = WIDTH * row
-        if exclude and obj == last and kind != MESH:  # a sphere met again: from p1
-            ox, oy, oz = p1x, p1y, p1z
-        # Hit point and outward normal.
-        if kind == SPHERE:
-            px, py, pz, rx, ry, rz = k.sphere_surface(method, ox, oy, oz, dx, dy, dz, best,
-                                                      geom[g], geom[g + 1], geom[g + 2],
-                                                      geom[g + 3], f32)  # fmt: skip
-            mx, my, mz = k.unit(rx, ry, rz, f32)
-        else:
-            px = _r(ox + _r(best * dx, f32), f32)
-            py = _r(oy + _r(best * dy, f32), f32)
-            pz = _r(oz + _r(best * dz, f32), f32)
-            if kind == MESH:
-                c = int(geom[g + 1]) + face
-                mx, my, mz = normals[c, 0], normals[c, 1], normals[c, 2]
+                px = _r(ox + _r(best * dx, f32), f32)
+                py = _r(oy + _r(best * dy, f32), f32)
+                pz = _r(oz + _r(best * dz, f32), f32)
+                if kind == MESH:
+                    c = int(geom[g + 1]) + face
+                    mx, my, mz = normals[c, 0], normals[c, 1], normals[c, 2]
+                else:
+                    c = g + (3 if kind == PLANE else 9)
+                    mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
+            # Reflect off mirrors; refract into and out of glass.
+            dn = _dot(dx, dy, dz, mx, my, mz, f32)
+            nx, ny, nz = (-mx, -my, -mz) if dn > 0 else (mx, my, mz)
+            index = glass[at_glass + obj]
+            event = REFLECT
+            if index == index:  # glass (NaN for a mirror)
+                eta = _r(1 / index if dn < 0 else index, f32)
+                vx, vy, vz, tir = k.snell(dx, dy, dz, nx, ny, nz, eta, f32)
+                event = TIR if tir else REFRACT
+                # Sampled splitting: reflect with probability R. The numbers depend only
+                # on (seed, ray, event number), so neither threads nor chunks change them.
+                if (
+                    not tir
+                    and seed >= 0
+                    and k.uniform(seed, ray, n_events) < k.fresnel(abs(dn), eta)
+                ):
+                    event = REFLECT
+                    vx, vy, vz = k.reflect(dx, dy, dz, nx, ny, nz, f32)
             else:
-                c = g + (3 if kind == PLANE else 9)
-                mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
-        # Reflect off mirrors; refract into and out of glass.
-        dn = _dot(dx, dy, dz, mx, my, mz, f32)
-        nx, ny, nz = (-mx, -my, -mz) if dn > 0 else (mx, my, mz)
-        index = glass[at_glass + obj]
-        event = REFLECT
-        if index == index:  # glass (NaN for a mirror)
-            eta = _r(1 / index if dn < 0 else index, f32)
-            vx, vy, vz, tir = k.snell(dx, dy, dz, nx, ny, nz, eta, f32)
-            event = TIR if tir else REFRACT
-            # Sampled splitting: reflect with probability R. The numbers depend only
-            # on (seed, ray, count), so neither threads nor chunks change them.
-            if not tir and seed >= 0 and k.uniform(seed, ray, count) < k.fresnel(abs(dn), eta):
-                event = REFLECT
                 vx, vy, vz = k.reflect(dx, dy, dz, nx, ny, nz, f32)
-        else:
-            vx, vy, vz = k.reflect(dx, dy, dz, nx, ny, nz, f32)
-        at = base if keep_last else base + count
-        points[at, 0], points[at, 1], points[at, 2] = px, py, pz
-        dirs[at, 0], dirs[at, 1], dirs[at, 2] = vx, vy, vz
-        hits[at], events[at] = obj, event
-        faces[at] = given[int(geom[g + 1]) + face] if kind == MESH else -1
-        last_face = face if kind == MESH else -1
-        count += 1
-        last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
-        p1x, p1y, p1z = px, py, pz
-        ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
-                            extent, delta_f, gamma, f32)  # fmt: skip
-        dx, dy, dz = vx, vy, vz
-    return count
+            at = base if keep_last else base + n_events
+            points[at, 0], points[at, 1], points[at, 2] = px, py, pz
+            dirs[at, 0], dirs[at, 1], dirs[at, 2] = vx, vy, vz
+            hits[at], events[at] = obj, event
+            faces[at] = given[int(geom[g + 1]) + face] if kind == MESH else -1
+            last_face = face if kind == MESH else -1
+            n_events += 1
+            last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
+            p1x, p1y, p1z = px, py, pz
+            ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
+                                extent, delta_f, gamma, f32)  # fmt: skip
+            dx, dy, dz = vx, vy, vz
+        count[i] = n_events
+
+
+# Rays per call of trace_range in the parallel loop: enough that the call costs
+# nothing per ray, few enough that the threads share the rays evenly.
+BLOCK = 64
 
 
 @_parallel
 def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh,
                 faces):  # fmt: skip
-    """`trace_ray` for every ray of o, d (N, 3); ray i writes from row i * width of the
-    outputs, width = 1 with keep_last, else max_bounces. Its indices are the row
-    glass[i * stride:] (stride 0: one row for all), its number in the draws ids[i]."""
+    """`trace_range` over every ray of o, d (N, 3), blocks of rays in parallel; the
+    arguments as there (`mesh` the packed BVH's nine arrays)."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
     literally(f32)
-    width = 1 if keep_last else max_bounces
-    for i in prange(len(o)):
-        count[i] = trace_ray(o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], geom, info,
-                             glass, i * stride, seed, ids[i], spawn, t_min, extent, delta_f,
-                             gamma, max_bounces, keep_last, f32, points, dirs, hits, events,
-                             i * width, mesh[0], mesh[1], mesh[2], mesh[3], mesh[4],
-                             mesh[5], mesh[6], mesh[7], mesh[8], faces)  # fmt: skip
+    n = len(o)
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        trace_range(b * BLOCK, min(n, (b + 1) * BLOCK), o, d, geom, info, glass, stride, ids,
+                    seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
+                    points, dirs, hits, events, count, mesh[0], mesh[1], mesh[2], mesh[3],
+                    mesh[4], mesh[5], mesh[6], mesh[7], mesh[8], faces)  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
@@ -317,10 +332,15 @@ def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, ex
                gamma, max_bounces, f32, points, dirs, hits, events, mesh, faces):  # fmt: skip
     literally(f32)
     # One ray: number 0 in the draws, `glass` its row of indices.
-    return trace_ray(ox, oy, oz, dx, dy, dz, geom, info, glass, 0, seed, 0, spawn, t_min,
-                     extent, delta_f, gamma, max_bounces, False, f32, points, dirs, hits,
-                     events, 0, mesh[0], mesh[1], mesh[2], mesh[3], mesh[4], mesh[5],
-                     mesh[6], mesh[7], mesh[8], faces)  # fmt: skip
+    o, d = np.empty((1, 3)), np.empty((1, 3))
+    o[0, 0], o[0, 1], o[0, 2] = ox, oy, oz
+    d[0, 0], d[0, 1], d[0, 2] = dx, dy, dz
+    ids, count = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    trace_range(0, 1, o, d, geom, info, glass, 0, ids, seed, spawn, t_min, extent, delta_f,
+                gamma, max_bounces, False, f32, points, dirs, hits, events, count, mesh[0],
+                mesh[1], mesh[2], mesh[3], mesh[4], mesh[5], mesh[6], mesh[7], mesh[8],
+                faces)  # fmt: skip
+    return count[0]
 
 
 @jit
@@ -345,5 +365,5 @@ def trace_rays(f32):
 
 
 def trace_one(f32):
-    """The tracer of one ray (`trace_ray` from row 0) for float32 (f32) or float64."""
+    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64."""
     return _trace_one32 if f32 else _trace_one64
