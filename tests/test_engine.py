@@ -120,6 +120,32 @@ def test_compiled_seams_do_not_leak(seam):
     assert np.all(scene.trace_many(p0, v0, max_bounces=1).count == 1)
 
 
+@needs_numba
+@pytest.mark.parametrize("scale", [2.0**-420, 1e-150, 1e-50, 1.0, 1e7, 1e50, 1e100, 2.0**210])
+def test_the_quick_look_at_spheres_never_loses_a_root(scale):
+    """The compiled tracer first asks (robust, float64) whether a sphere can have a
+    root ahead at all. Rays grazing spheres within a few ulps of tangent, from outside
+    and inside, some with the sphere just behind them, at scales across the float
+    range (beyond the look's range it stands aside): the same hits as numpy's."""
+    rng = np.random.default_rng(int(np.log2(scale)) % 997)
+    n = 400
+    v0 = rng.normal(size=(n, 3))
+    v0 /= np.linalg.norm(v0, axis=1)[:, None]
+    side = rng.normal(size=(n, 3))
+    side -= np.sum(side * v0, axis=1)[:, None] * v0
+    side /= np.linalg.norm(side, axis=1)[:, None]
+    r = 1.3
+    # Lines passing the centre at r (1 + k ulps), k in -8..8, or well inside.
+    reach = r * np.where(rng.random(n) < 0.8, 1 + rng.integers(-8, 9, n) * 2.0**-52, 0.3)
+    along = rng.choice([-1e-9, -3.0, 3.0, 1e6], n) * r  # sphere behind, near or far ahead
+    p0 = (side * reach[:, None] - v0 * along[:, None]) * scale
+    sphere = Sphere([0.5 * scale, 0, 0], r * scale)
+    p0[:, 0] += 0.5 * scale
+    a, b = both([sphere], p0, v0, 1)
+    assert 0.15 < a.count.mean() < 0.85  # near tangent: hits and misses both
+    assert_same(a, b)
+
+
 # === Random scenes === #
 
 

@@ -6,6 +6,7 @@ that in float64 the two give the same bits (tests/test_engine.py compares
 them on the stiff catalogue and on random scenes):
 
     sphere_roots     `lesson.sphere.sphere_roots`      textbook, stable, robust
+    sphere_first     its first root beyond t_min, after a quick look for none
     sphere_surface   `lesson.sphere.sphere_surface`    the hit point and p1 - center
     plane_t          `lesson.plane.plane_t`            textbook, difference
     reflect          `lesson.reflection.reflect_unit`
@@ -128,6 +129,48 @@ def sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
         r1, r2 = _r(q / a, f32), _r(_div(c0, q), f32)
         t1, t2 = min(r1, r2), max(r1, r2)
     return _unscale(t1, e, f32), _unscale(t2, e, f32)
+
+
+# `_nothing_ahead`: from vectors within the range below, the robust test's chord^2
+# (r^2 - |l|^2) is within 50 u (|f|^2 + r^2) of the exact one for its rounded f and v,
+# and the float64 sums here within 12 u a (|f|^2 + r^2): a margin of 2**-40 leaves
+# no doubt. (`triangle._clear_miss` is the same look for triangles.)
+AHEAD_MARGIN = 2.0**-40
+AHEAD_F2, AHEAD_R, AHEAD_A = 2.0**400, 2.0**200, 2.0**10
+
+
+@jit
+def _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
+    """Whether the robust test in float64 is sure to find no root t > 0 of the ray
+    p + t v at the sphere: the line passes the centre farther than r, or the
+    sphere lies wholly behind p, by far more than any rounding. False when unsure
+    or out of range (the full test then decides): most rays miss most spheres."""
+    fx, fy, fz = px - cx, py - cy, pz - cz
+    f2 = fx * fx + fy * fy + fz * fz
+    a = vx * vx + vy * vy + vz * vz
+    rr = r * r
+    if not (f2 <= AHEAD_F2 and abs(r) <= AHEAD_R and 1 / AHEAD_A <= a <= AHEAD_A):
+        return False
+    if not f2 >= 1 / AHEAD_F2:  # tiny, or p at the centre
+        return False
+    fv = fx * vx + fy * vy + fz * vz
+    margin = AHEAD_MARGIN * (f2 + rr)
+    if f2 * a - fv * fv - rr * a > margin * a:
+        return True  # the line misses: |l|^2 > r^2
+    # Outside (c = |f|^2 - r^2 > 0) and moving away (b = 2 f.v > 0): both roots < 0.
+    return f2 - rr > margin and fv > AHEAD_MARGIN * (f2 + a)
+
+
+@jit
+def sphere_first(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, t_min, f32):
+    """The first root t > t_min (>= 0) of the ray p + t v at the sphere, +inf for none:
+    `sphere_roots`, after a look (robust, float64) at whether it can have one."""
+    if method == S_ROBUST and not f32 and _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
+        return INF
+    t1, t2 = sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+    if t1 > t_min:
+        return t1
+    return t2 if t2 > t_min else INF
 
 
 @jit

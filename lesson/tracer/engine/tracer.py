@@ -127,8 +127,7 @@ def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, 
     +inf for none. (Scalars only: an array passed here would be reference-counted
     at every call, from every thread.)"""
     if kind == SPHERE:
-        t1, t2 = k.sphere_roots(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, f32)
-        return t1 if t1 > t_min else _ahead(t2, t_min)
+        return k.sphere_first(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, t_min, f32)
     if kind == PLANE:
         t = k.plane_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, f32)
         return _ahead(t, t_min)
