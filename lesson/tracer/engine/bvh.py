@@ -1,7 +1,7 @@
 """A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
 
     bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False,
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, stack, f32=False,
                 root=0, ..., t_min=0.0) -> (t, face)
 
 The nearest hit t_min < t < t_max of the ray o + t d among the triangles of the
@@ -48,7 +48,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .triangle import COMPILED, jit, triangle_t
+from .triangle import COMPILED, framed_tuv, jit, ray_frame, triangle_t
+
+if COMPILED:
+    from numba import njit
+
+    def jit_inline(fn):
+        """`jit`, and inlined into each caller by numba (a call passes a dozen arrays)."""
+        return njit(cache=True, inline="always")(fn)
+
+else:
+    jit_inline = jit
 
 BINS, LEAF, STACK = 12, 4, 64
 MAX_DEPTH = STACK - 4
@@ -216,8 +226,14 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
 
 
 @jit
+def new_stack():
+    """Room for one traversal of `bvh_nearest` (the far children put off)."""
+    return np.empty(STACK, dtype=np.int64)
+
+
+@jit_inline
 def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False, root=0,
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, stack, f32=False, root=0,
                 delta=-1.0, normals=_NO_NORMALS, offset=0, px=0.0, py=0.0, pz=0.0,
                 side=0.0, t_min=0.0):  # fmt: skip
     """(t, face) of the ray's nearest hit with t_min < t < t_max, (inf, -1) for none.
@@ -229,11 +245,13 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     d . n_face of the sign of `side` (crossing it would be the same event again:
     a ray refracted in on an edge of a glass mesh), and tested if not (a mirror's
     corner seen from inside reflects the ray off the neighbour next).
-    `normals[offset + face]` are the faces' unit normals."""
+    `normals[offset + face]` are the faces' unit normals. `stack` is room for the
+    traversal (`new_stack()`, made once by the caller: an allocation per call would
+    cost as much as the triangles)."""
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
+    ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
     widen = WIDEN32 if f32 else WIDEN
     t_best, f_best = t_max, -1
-    stack = np.empty(STACK, dtype=np.int64)
     top = 0
     k = root
     if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, t_best, widen) == INF:
@@ -254,10 +272,10 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                         (dx * nx + dy * ny + dz * nz > 0) == (side > 0)
                     ):
                         continue
-                t = triangle_t(method_id, ox, oy, oz, dx, dy, dz,
+                t = framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
                                tri_q1[i, 0], tri_q1[i, 1], tri_q1[i, 2],
                                tri_q2[i, 0], tri_q2[i, 1], tri_q2[i, 2],
-                               tri_q3[i, 0], tri_q3[i, 1], tri_q3[i, 2], f32)  # fmt: skip
+                               tri_q3[i, 0], tri_q3[i, 1], tri_q3[i, 2], f32)[0]  # fmt: skip
                 if t <= t_min:  # spawn "t_min": the face just left, met again at t ~ 0
                     continue
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
@@ -303,11 +321,12 @@ def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_fac
     n = o.shape[0]
     t = np.empty(n, dtype=np.float64)
     face = np.empty(n, dtype=np.int64)
+    stack = new_stack()
     for i in range(n):
         t[i], face[i] = bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
                                     tri_face, method_id, float(o[i, 0]), float(o[i, 1]),
                                     float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
-                                    float(d[i, 2]), t_max[i], skip[i], f32, 0,
+                                    float(d[i, 2]), t_max[i], skip[i], stack, f32, 0,
                                     -1.0, _NO_NORMALS, 0, 0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
     return t, face
 
@@ -334,4 +353,13 @@ def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False, 
     return t, face
 
 
-__all__ = ["BVH", "COMPILED", "brute_many", "build", "bvh_nearest", "nearest_many", "pack"]
+__all__ = [
+    "BVH",
+    "COMPILED",
+    "brute_many",
+    "build",
+    "bvh_nearest",
+    "nearest_many",
+    "new_stack",
+    "pack",
+]

@@ -180,6 +180,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     anew, which cost more than tracing a ray.)"""
     width = 1 if keep_last else max_bounces
     exclude = spawn == EXCLUDE
+    stack = _bvh.new_stack()
     for i in range(i0, i1):
         ox, oy, oz = float(o[i, 0]), float(o[i, 1]), float(o[i, 2])
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
@@ -194,25 +195,22 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
                 g = WIDTH * j
                 if kind == MESH:
-                    # Its nearest face before the best so far (ties: the lower face). Under
-                    # "exclude", a mesh just left skips the face left and the neighbours
-                    # through p1 that the ray leaves to the same side (see bvh_nearest).
+                    # Its nearest face beyond t_min before the best so far (ties: the
+                    # lower face; under "t_min" the face just left is met again at t ~ 0,
+                    # and the one to find lies beyond it). Under "exclude", a mesh just
+                    # left skips the face left and the neighbours through p1 that the ray
+                    # leaves to the same side (see bvh_nearest). One call site: the
+                    # compiled search is inlined here.
+                    skip, dlt, off, side = -1, -1.0, 0, 0.0
                     if exclude and obj == last:
-                        off = int(geom[g + 1])
+                        skip, off = last_face, int(geom[g + 1])
                         c = off + last_face
                         side = _dot(dx, dy, dz, normals[c, 0], normals[c, 1], normals[c, 2], f32)
                         dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
-                        t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
-                                                tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
-                                                best, last_face, f32, int(geom[g]), dlt, normals,
-                                                off, p1x, p1y, p1z, side, t_min)  # fmt: skip
-                    else:
-                        # Its nearest face beyond t_min (under "t_min" the face just left
-                        # is met again at t ~ 0; the one to find lies beyond it).
-                        t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2,
-                                                tri_q3, tri_face, method, ox, oy, oz, dx, dy, dz,
-                                                best, -1, f32, int(geom[g]), -1.0, normals, 0,
-                                                0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
+                    t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
+                                            tri_face, method, ox, oy, oz, dx, dy, dz, best, skip,
+                                            stack, f32, int(geom[g]), dlt, normals, off, p1x, p1y,
+                                            p1z, side, t_min)  # fmt: skip
                     if t < best:
                         best, row, face = t, j, f
                     continue

@@ -415,6 +415,17 @@ def _solve(vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, f32):
 
 
 @jit
+def ray_frame(dx, dy, dz, f32):
+    """What every triangle test of the ray direction d shares:
+    (ev, vx, vy, vz, kz, swap, sx, sy, sz), v = d scaled by 2**-ev, then `_shear(v)`."""
+    # v0 need not have unit length: scaled on its own, t1 is then in units of 2**ev v0.
+    ev = _exp(_max3(dx, dy, dz))
+    vx, vy, vz = _r(_ldexp(dx, -ev), f32), _r(_ldexp(dy, -ev), f32), _r(_ldexp(dz, -ev), f32)
+    kz, swap, sx, sy, sz = _shear(vx, vy, vz, f32)
+    return ev, vx, vy, vz, kz, swap, sx, sy, sz
+
+
+@jit
 def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
                  q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32=False):  # fmt: skip
     """(t, t2, t3) of the ray o + t d at the triangle q1 q2 q3 (t = +inf, t2 = t3 = 0 for a miss).
@@ -422,11 +433,17 @@ def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
     `lesson.triangle.triangle_hits` on one ray and one triangle: t in units of
     d, edges and corners count, t > 0 only.
     """
-    # v0 need not have unit length: scaled on its own, t1 is then in units of 2**ev v0.
-    ev = _exp(_max3(dx, dy, dz))
-    vx, vy, vz = _r(_ldexp(dx, -ev), f32), _r(_ldexp(dy, -ev), f32), _r(_ldexp(dz, -ev), f32)
+    ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+    return framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
+                      q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32)  # fmt: skip
+
+
+@jit
+def framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
+               q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, f32):  # fmt: skip
+    """`triangle_tuv` of the ray from o in the frame `ray_frame(d)` (a BVH's leaves
+    test one ray against many triangles: the frame is worked out once)."""
     if method_id == WATERTIGHT:
-        kz, swap, sx, sy, sz = _shear(vx, vy, vz, f32)
         if not f32 and _clear_miss(kz, swap, sx, sy, q1x - ox, q1y - oy, q1z - oz,
                                    q2x - ox, q2y - oy, q2z - oz, q3x - ox, q3y - oy,
                                    q3z - oz):  # fmt: skip
@@ -437,7 +454,8 @@ def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
         t1, t2, t3, hit = _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz,
                                       f32)  # fmt: skip
     elif method_id == MOLLER_TRUMBORE:
-        sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
+        # t = o - q1 (Moller and Trumbore's T), e1, e2 the edges from q1.
+        tx, ty, tz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
             ox,
             oy,
             oz,
@@ -459,10 +477,10 @@ def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
             f32,
         )
         t1, t2, t3, hit = _moller_trumbore(
-            vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e, ev, f32
+            vx, vy, vz, tx, ty, tz, e1x, e1y, e1z, e2x, e2y, e2z, e, ev, f32
         )
     else:
-        sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
+        tx, ty, tz, e1x, e1y, e1z, e2x, e2y, e2z, e = _scaled9(
             q1x,
             q1y,
             q1z,
@@ -483,7 +501,7 @@ def triangle_tuv(method_id, ox, oy, oz, dx, dy, dz,
             q1z,
             f32,
         )
-        t1, t2, t3, hit = _solve(vx, vy, vz, sx, sy, sz, e1x, e1y, e1z, e2x, e2y, e2z, f32)
+        t1, t2, t3, hit = _solve(vx, vy, vz, tx, ty, tz, e1x, e1y, e1z, e2x, e2y, e2z, f32)
     if not (hit and t1 > 0):
         return INF, 0.0, 0.0
     return _unscale(t1, e - ev, f32), t2, t3
