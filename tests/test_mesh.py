@@ -91,6 +91,25 @@ def test_the_clear_miss_shortcut_never_drops_a_hit(scale):
     assert scalar._clear_miss(*frame, *(corners * scale).ravel()) == (scale <= 2.0**300)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_ray_in_the_plane_of_a_box_face_keeps_the_box(backend):
+    """A ray lying in the plane of a face of the BVH's box (d's component 0 there, of
+    either sign, 1 / d = +-inf) meets a triangle standing on that face at its edge:
+    the slab test must keep the box for -0 as for +0 (it once lost it for -0)."""
+    if backend == "numba" and not bvh.COMPILED:
+        pytest.skip("numba is not installed")
+    for axis in range(3):
+        for top in (1.0, -1.0):  # the edge on the box's low face, or on its high one
+            q = np.array([[0.5, -1, 0], [0.5, 1, 0], [0.5, 0, top]])
+            mesh = Mesh(np.roll(q, axis, axis=1), [[0, 1, 2]])
+            for zero in (0.0, -0.0):
+                p0 = np.roll([[-1.0, 0.0, 0.0]], axis, axis=1)
+                v0 = np.roll([[1.0, 0.0, zero]], axis, axis=1)
+                assert np.signbit(v0).any() == np.signbit(zero)
+                paths = lesson.Scene([mesh], backend=backend).trace_many(p0, v0, 1)
+                assert paths.count[0] == 1, (axis, top, zero)
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_scalar_solve_matches_numpy_away_from_the_edges(dtype):
     # LU written out against LAPACK: the same decisions where rounding cannot

@@ -198,11 +198,13 @@ def _recip(x):
 @jit
 def _slab(lo, hi, o, inv, t0, t1, widen):
     """The ray's t interval [t0, t1] narrowed to the slab lo <= o + t d <= hi."""
+    # Entered at lo, left at hi, or the other way round for d < 0 (by the sign of
+    # 1 / d, which a ray's every box shares, so the branch is foreseen; and d = -0,
+    # 1 / d = -inf, is d < 0 too, so that o on a face of the slab keeps it).
+    if inv < 0:
+        lo, hi = hi, lo
     tn = (lo - o) * inv
-    tf = (hi - o) * inv
-    if tn > tf:
-        tn, tf = tf, tn
-    tf *= widen
+    tf = (hi - o) * inv * widen
     # NaN (0 * inf: the ray lies in the slab's plane) leaves the interval as it is.
     if tn > t0:
         t0 = tn
