@@ -32,8 +32,9 @@ cost = traversal 1 + sum over children of count * area / parent area), leaves
 of at most `LEAF` = 4 triangles; a split that the bins cannot make (all
 centroids equal) halves the triangles by count.
 
-Traversal: near child first (by the sign of d along the node's axis), a fixed
-stack of `STACK` entries (the build caps the depth below it). The slab test is
+Traversal: the child whose box the ray enters first goes first, the other
+waits with its entry t and is skipped if a hit nearer than that is found by
+then; a fixed stack of `STACK` entries (the build caps the depth below it). The slab test is
 pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
 1 + 2 gamma(3) and a few ulps of the rays' dtype
 (for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
@@ -229,8 +230,9 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
 
 @jit
 def new_stack():
-    """Room for one traversal of `bvh_nearest` (the far children put off)."""
-    return np.empty(STACK, dtype=np.int64)
+    """Room for one traversal of `bvh_nearest`: the farther children put off, each
+    with the t at which the ray enters its box (node numbers held exactly as floats)."""
+    return np.empty(2 * STACK)
 
 
 @jit_inline
@@ -283,30 +285,25 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
                     t_best, f_best = t, f
         else:
+            # Into the child the ray enters first; the other waits on the stack.
             near, far = k + 1, nodes_info[k, 0]
-            axis = nodes_info[k, 2]
-            d = dx if axis == 0 else (dy if axis == 1 else dz)
-            if d < 0:
-                near, far = far, near
             tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, t_best, widen)
             tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, t_best, widen)
-            if tn != INF and tf != INF:
-                stack[top] = far
+            if tf < tn:
+                near, far, tn, tf = far, near, tf, tn
+            if tf != INF:
+                stack[2 * top], stack[2 * top + 1] = far, tf
                 top += 1
-                k = near
-                continue
             if tn != INF:
                 k = near
                 continue
-            if tf != INF:
-                k = far
-                continue
-        # Pop the next node that the ray still enters before the best hit.
+        # Pop the next node that the ray still enters before the best hit (its box
+        # test again would say the same: only t_best has changed since, shrinking).
         found = False
         while top > 0:
             top -= 1
-            k = stack[top]
-            if _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen) != INF:
+            if stack[2 * top + 1] <= t_best:
+                k = int(stack[2 * top])
                 found = True
                 break
         if not found:
