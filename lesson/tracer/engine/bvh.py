@@ -28,9 +28,12 @@ tri_q1, tri_q2, tri_q3 (F, 3)       the vertices, reordered leaf by leaf
 tri_face (F,) int64                 each reordered triangle's face index
 
 Build: binned SAH (`BINS` = 12 bins of the centroids along the widest axis,
-cost = traversal 1 + sum over children of count * area / parent area), leaves
-of at most `LEAF` = 4 triangles; a split that the bins cannot make (all
-centroids equal) halves the triangles by count.
+cost = traversal 1 + sum over children of count * area / parent area), down
+to leaves of `LEAF` = 1 triangle: a watertight test costs three or four box
+tests here, and soups of 16 to 1024 triangles ran 10-20 % faster with leaves
+of 1 than of 2 and 30-40 % faster than of 4 (benchmarks/peers.py's soups). A
+split that the bins cannot make (all centroids equal) halves the triangles by
+count.
 
 Traversal: the child whose box the ray enters first goes first, the other
 waits with its entry t and is skipped if a hit nearer than that is found by
@@ -61,7 +64,7 @@ if COMPILED:
 else:
     jit_inline = jit
 
-BINS, LEAF, STACK = 12, 4, 64
+BINS, LEAF, STACK = 12, 1, 64
 MAX_DEPTH = STACK - 4
 _EPS = 2.0**-53
 GAMMA3 = 3 * _EPS / (1 - 3 * _EPS)
