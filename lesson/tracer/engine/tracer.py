@@ -38,7 +38,7 @@ import numpy as np
 
 from . import bvh as _bvh
 from . import kernels as k
-from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, jit, triangle_t
+from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, framed_tuv, jit, ray_frame
 
 SPHERE, PLANE, TRIANGLE, MESH = 0, 1, 2, 3
 # Per branch (a kind's `engine_id`), the ids of its methods.
@@ -122,7 +122,7 @@ def _ahead(t, t_min):
 
 
 @jit
-def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, dz, t_min, f32):
+def _root(kind, method, a0, a1, a2, a3, a4, a5, ox, oy, oz, dx, dy, dz, t_min, f32):
     """The first root t > t_min of the ray o + t d at the object of parameters a0...,
     +inf for none. (Scalars only: an array passed here would be reference-counted
     at every call, from every thread.)"""
@@ -131,10 +131,7 @@ def _root(kind, method, a0, a1, a2, a3, a4, a5, a6, a7, a8, ox, oy, oz, dx, dy, 
     if kind == PLANE:
         t = k.plane_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, f32)
         return _ahead(t, t_min)
-    if kind == TRIANGLE:
-        t = triangle_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, a6, a7, a8, f32)
-        return _ahead(t, t_min)
-    return INF  # a mesh is scanned by trace_range itself (it needs the BVH's arrays)
+    return INF  # a triangle or a mesh is met by trace_range itself (the ray's frame, the BVH)
 
 
 @jit
@@ -181,6 +178,11 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     width = 1 if keep_last else max_bounces
     exclude = spawn == EXCLUDE
     stack = _bvh.new_stack()
+    # Triangles share the ray's frame (`triangle.ray_frame`): worked out once a
+    # segment, if the scene has any.
+    triangles = False
+    for j in range(len(info) // 3):
+        triangles = triangles or info[3 * j] == TRIANGLE
     for i in range(i0, i1):
         ox, oy, oz = float(o[i, 0]), float(o[i, 1]), float(o[i, 2])
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
@@ -191,6 +193,10 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
             best, row, face = INF, -1, -1
+            if triangles:
+                ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+            else:  # never read
+                ev, vx, vy, vz, kz, swap, sx, sy, sz = 0, 0.0, 0.0, 0.0, 0, False, 0.0, 0.0, 0.0
             for j in range(len(info) // 3):
                 kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
                 g = WIDTH * j
@@ -220,10 +226,36 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                     if kind == SPHERE and inward:
                         t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
                                            geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
+                elif kind == TRIANGLE:
+                    t = framed_tuv(
+                        method,
+                        ox,
+                        oy,
+                        oz,
+                        ev,
+                        vx,
+                        vy,
+                        vz,
+                        kz,
+                        swap,
+                        sx,
+                        sy,
+                        sz,
+                        geom[g],
+                        geom[g + 1],
+                        geom[g + 2],
+                        geom[g + 3],
+                        geom[g + 4],
+                        geom[g + 5],
+                        geom[g + 6],
+                        geom[g + 7],
+                        geom[g + 8],
+                        f32,
+                    )[0]
+                    t = _ahead(t, t_min)
                 else:
                     t = _root(kind, method, geom[g], geom[g + 1], geom[g + 2], geom[g + 3],
-                              geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8],
-                              ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
+                              geom[g + 4], geom[g + 5], ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
                 if t < best:
                     best, row = t, j
             if row < 0:
