@@ -6,7 +6,13 @@ keep float32 if that is what came in, and raise `InputError` (a `ValueError`)
 whose message names the argument and says what is wrong with it.
 """
 
+import math
+
 import numpy as np
+
+# The largest integer below which every int is a float64 exactly: a plain
+# vector's ints up to it need no rounding rule (numpy's and Python's agree anyway).
+EXACT_INT = 2**53
 
 
 class InputError(ValueError):
@@ -94,8 +100,67 @@ def one_direction(value, name, dtype=None):
 
 def one_ray(p0, v0):
     """One ray: p0 a finite point, v0 scaled to unit length, both of shape (3,)."""
+    ray = plain_ray(p0, v0)
+    if ray is not None:
+        return ray[0]
     p0 = one_vector(p0, "p0")
     return p0, one_direction(v0, "v0", dtype=p0.dtype)
+
+
+def plain_ray(p0, v0):
+    """((p0, v0), floats) of one plain float64 ray, or None for any other input.
+
+    The shortcut of `vectors` and `directions` for the common single ray: p0 and
+    v0 each a list or tuple of three Python floats or ints (|int| <= 2**53), or
+    a float64 array of shape (3,) (v0 also float32: it becomes float64 exactly).
+    They are checked and v0 scaled to unit length on Python floats, with the
+    arithmetic of `directions` in the same order (IEEE float64 either way, so
+    the same bits). `floats` is (p0x, p0y, p0z, v0x, v0y, v0z). Anything else,
+    bad input included, gives None: the caller then takes the general way,
+    which raises its own error for it.
+
+    >>> (p0, v0), floats = plain_ray([0, 0, 1], [0, 3, 4])
+    >>> v0.tolist(), floats[3:]
+    ([0.0, 0.6, 0.8], (0.0, 0.6, 0.8))
+    """
+    p = _plain3(p0, False)
+    v = _plain3(v0, True) if p is not None else None
+    if v is None:
+        return None
+    x, y, z = v
+    # `directions` on floats: by the largest component, then by the length.
+    big = max(abs(x), abs(y), abs(z))
+    if big == 0:
+        return None
+    x, y, z = x / big, y / big, z / big
+    s = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / s, y / s, z / s
+    return (np.array(p), np.array((x, y, z))), (*p, x, y, z)
+
+
+def _plain3(value, float32):
+    """The three finite components of a plain vector as Python floats, else None
+    (see `plain_ray`; `float32`: a float32 array of shape (3,) is plain too)."""
+    kind = type(value)
+    if kind is np.ndarray:
+        if value.shape != (3,) or not (
+            value.dtype == np.float64 or (float32 and value.dtype == np.float32)
+        ):
+            return None  # (a byte-swapped dtype equals neither: the general way)
+        x, y, z = value.tolist()
+    elif (kind is list or kind is tuple) and len(value) == 3:
+        x, y, z = value
+        # Exactly float or int: not bool, nor numpy's scalars (their own dtypes).
+        if not (type(x) is float and type(y) is float and type(z) is float):
+            for c in value:
+                if type(c) is not float and (type(c) is not int or not -EXACT_INT <= c <= EXACT_INT):
+                    return None
+            x, y, z = float(x), float(y), float(z)
+    else:
+        return None
+    # The sum is finite only if every term is (inf - inf and NaN give NaN); a sum
+    # that overflows merely sends a good vector the general way.
+    return (x, y, z) if math.isfinite(x + y + z) else None
 
 
 def positive(value, name, dtype=np.float64):

@@ -94,6 +94,8 @@ CHUNK_PAIRS = 1 << 14
 CHUNK_SLOTS = 1 << 18
 # The compiled path's first pass keeps room for this many events per ray.
 ENGINE_SLOTS = 8
+# `trace` keeps spare output rows for one ray up to this many bounces (a few kB).
+SPARE_ROWS = 256
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
@@ -111,7 +113,7 @@ FRESNEL = ("refract", "sample")
 LIGHT = ("cos_i", "cos_t", "R", "power")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Path:
     """One ray's events: `points` (k, 3) where it hit (p0 not included),
     `directions` (k, 3) the unit directions leaving each event, `hits` (k,) the
@@ -145,9 +147,13 @@ class Path:
     # for (a Path traced for its points alone does not pay for its Fresnel terms).
     light: object = field(default=None, repr=False, compare=False)
 
-    def __post_init__(self):
-        if self.faces is None:
-            object.__setattr__(self, "faces", np.full(len(self.hits), -1))
+    def __init__(self, p0, v0, points, directions, hits, events, faces=None, light=None):
+        # By hand, not the dataclass's: a frozen dataclass sets its fields one
+        # object.__setattr__ at a time, a tenth of the time of a traced ray.
+        fields = self.__dict__
+        fields["p0"], fields["v0"], fields["points"], fields["directions"] = p0, v0, points, directions
+        fields["hits"], fields["events"], fields["light"] = hits, events, light
+        fields["faces"] = np.full(len(hits), -1) if faces is None else faces
 
     @functools.cached_property
     def _light(self):
@@ -364,9 +370,12 @@ class Scene:
         # The indices at DEFAULT_WAVELENGTH (None: no glass), for `_engine_glass`.
         default = self._glass_rows(None)[0]
         self._glass = default if np.isfinite(default).any() else None
+        # A Path's light at the fixed indices, made once (`trace` hands it to every Path).
+        self._fixed_light = functools.partial(self._light, glass=self._fixed)
         self._reflectivity = np.array([float(obj.reflectivity) for obj in self.objects] + [np.nan])
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
+        self._spare = {}  # rows -> spare output rows of one traced ray (_engine_path)
         # A kind the compiled tracer does not know (engine_id None) is traced by
         # numpy under backend="auto".
         other = sorted({obj.kind for obj in self.objects if obj.engine_id is None})
@@ -394,16 +403,19 @@ class Scene:
         >>> scene.trace([0, 0, -5], [0, 0, 1], fresnel="sample", seed=1).events
         ('refract', 'refract')
         """
-        p0, v0 = _one_ray(p0, v0, "trace_many")
-        max_bounces = _bounces(max_bounces)
+        (p0, v0), floats = _one_ray(p0, v0, "trace_many")
+        max_bounces = _count(max_bounces, "max_bounces")
         wavelength = _wavelengths(wavelength, 1)
         seed = _seed(fresnel, seed)
-        glass = self._glass_rows(wavelength)[0]
+        glass = self._glass_rows(wavelength)[0] if self._dispersive else self._fixed
         if self.backend == "numba" or not _numba_available():
             # One ray through the scalar kernels: compiled, or (without numba)
             # as plain Python, which for one ray beats a pass of numpy arrays.
+            if glass is self._fixed:  # the scene's own row, contiguous float64
+                return self._engine_path(p0, v0, max_bounces, glass, seed, self._fixed_light,
+                                         floats)  # fmt: skip
             light = functools.partial(self._light, glass=glass)
-            return self._engine_one(p0, v0, max_bounces, glass, seed, light)
+            return self._engine_one(p0, v0, max_bounces, glass, seed, light, floats)
         return self._flat(p0[None], v0[None], max_bounces, "all", wavelength, seed).path(0)
 
     def trace_many(self, origins, directions, max_bounces=100, keep="all", wavelength=None,
@@ -460,7 +472,7 @@ class Scene:
         """
         from .tree import grow
 
-        p0, v0 = _one_ray(p0, v0, "trace_many")
+        (p0, v0), _ = _one_ray(p0, v0, "trace_many")
         max_depth = _count(max_depth, "max_depth")
         min_power = _validate.real_array(min_power, "min_power", np.float64, "a number in (0, 1]")
         if min_power.ndim or not 0 < min_power <= 1:
@@ -544,7 +556,10 @@ class Scene:
     def _engine_args(self, dtype, python=False):
         """The packed scene and the spawn rule's numbers for `engine.tracer.trace_ray`
         (the glass comes with each call: it may differ from ray to ray)."""
-        key = (np.dtype(dtype), python)
+        try:  # the rays' dtype, an np.dtype: found at once
+            return self._packed[dtype, python]
+        except KeyError:
+            key = (np.dtype(dtype), python)  # (np.float64, the type, hashes otherwise)
         if key not in self._packed:
             from .engine import tracer
 
@@ -640,36 +655,41 @@ class Scene:
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 
-    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None):
+    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None, floats=None):
         """The `Path` of one ray (ray number 0 in the draws of sampled splitting),
         `glass_row` (M + 1,) its objects' indices, by the engine: compiled, or
-        plain Python without numba."""
-        python = self.backend != "numba"
-        (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
-         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
+        plain Python without numba. `floats`: p0 and v0 as six Python floats
+        (`_validate.plain_ray`), if the caller has them."""
         glass = np.ascontiguousarray(glass_row, dtype=np.float64)
         if glass.shape != (len(self.objects) + 1,):
             raise ValueError(f"glass_row must be ({len(self.objects) + 1},), got {glass.shape}")
-        glass, seed = (glass.tolist() if python else glass), int(seed)
+        return self._engine_path(p0, v0, max_bounces, glass, int(seed), light, floats)
+
+    def _engine_path(self, p0, v0, max_bounces, glass, seed, light, floats):
+        """`_engine_one` for arguments known good: glass (M + 1,) contiguous float64,
+        seed an int."""
+        python = self.backend != "numba"
+        (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
+         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
         rows = max(max_bounces, 1)
-        points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
-        hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
-        faces = np.empty(rows, dtype=int)
-        o, d = p0.tolist(), v0.tolist()
+        # The output rows, taken from the scene's spare ones if it has some (list.pop
+        # and append are atomic: no two threads get the same), else new.
+        spare = self._spare.get(rows) if rows <= SPARE_ROWS else None
+        out = spare.pop() if spare else _one_ray_rows(rows)
+        xyz, ints, events, points, dirs, hits, faces = out
+        ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
         k = tracer.trace_one(p0.dtype == np.float32)(
-            o[0], o[1], o[2], d[0], d[1], d[2], geom, info, glass, seed, spawn, t_min,
-            extent, delta_f, gamma, max_bounces, points, dirs, hits, events, meshes, faces,
+            ox, oy, oz, dx, dy, dz, geom, info, glass.tolist() if python else glass, seed,
+            spawn, t_min, extent, delta_f, gamma, max_bounces, points, dirs, hits, events,
+            meshes, faces,
         )  # fmt: skip
-        return Path(
-            p0,
-            v0,
-            points[:k].astype(p0.dtype),
-            dirs[:k].astype(p0.dtype),
-            hits[:k],
-            tuple(EVENTS[e] for e in events[:k].tolist()),
-            faces[:k],
-            light,
-        )
+        # Copies of the first k rows: a Path holds its events alone, and the rows go
+        # back to the spares.
+        xyz = xyz[:, :k].copy() if p0.dtype == np.float64 else xyz[:, :k].astype(p0.dtype)
+        ints, names = ints[:, :k].copy(), _event_names(events.tobytes()[:k])
+        if rows <= SPARE_ROWS:
+            self._spare.setdefault(rows, []).append(out)
+        return Path(p0, v0, xyz[0], xyz[1], ints[0], names, ints[1], light)
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
 
@@ -868,6 +888,21 @@ def _ragged(out, kept, dtype):
             hits[mask], events[mask], count, faces[mask]]  # fmt: skip
 
 
+@functools.lru_cache(maxsize=4096)
+def _event_names(codes):
+    """The events' names of one ray, from the bytes of its int8 codes (cached: a
+    few sequences of events recur across the rays of a scene)."""
+    return tuple(EVENTS[e] for e in codes)
+
+
+def _one_ray_rows(rows):
+    """Output rows for one ray, for `engine.tracer.trace_one`: one buffer for the
+    points and directions (2, rows, 3), one for the hits and faces (2, rows), the
+    events (rows,), then the views passed: points, directions, hits, faces."""
+    xyz, ints = np.empty((2, rows, 3)), np.empty((2, rows), dtype=int)
+    return xyz, ints, np.empty(rows, dtype=np.int8), xyz[0], xyz[1], ints[0], ints[1]
+
+
 def _positions(start, counts):
     """The flat rows start[i], ..., start[i] + counts[i] - 1 of each i, concatenated."""
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -914,12 +949,19 @@ def _bounces(max_bounces):
 
 
 def _count(value, name):
+    if type(value) is int and value >= 0:  # the usual case, first
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise _validate.InputError(f"{name} must be an integer >= 0, got {value!r}")
     return int(value)
 
 
 def _one_ray(p0, v0, many):
+    """((p0, v0), floats): one ray checked, v0 unit; `floats` its six components
+    as Python floats when it came plain (`_validate.plain_ray`), else None."""
+    ray = _validate.plain_ray(p0, v0)
+    if ray is not None:
+        return ray
     p0 = _validate.vectors(p0, "p0")
     v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
     if p0.shape != (3,) or v0.shape != (3,):
@@ -928,7 +970,7 @@ def _one_ray(p0, v0, many):
             f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
             f"use {many} for arrays of rays"
         )
-    return p0, v0
+    return (p0, v0), None
 
 
 def _wavelengths(wavelength, n):
@@ -950,6 +992,8 @@ def _wavelengths(wavelength, n):
 
 def _seed(fresnel, seed):
     """The seed of sampled splitting as an int, -1 for fresnel="refract"; None draws one."""
+    if seed is None and fresnel == "refract":  # the usual case, first
+        return -1
     if fresnel not in FRESNEL:
         raise _validate.InputError(f"fresnel must be one of {FRESNEL}, got {fresnel!r}")
     if seed is not None and (
