@@ -153,7 +153,8 @@ def _plain3(value, float32):
         # Exactly float or int: not bool, nor numpy's scalars (their own dtypes).
         if not (type(x) is float and type(y) is float and type(z) is float):
             for c in value:
-                if type(c) is not float and (type(c) is not int or not -EXACT_INT <= c <= EXACT_INT):
+                exact = type(c) is int and -EXACT_INT <= c <= EXACT_INT
+                if type(c) is not float and not exact:
                     return None
             x, y, z = float(x), float(y), float(z)
     else:

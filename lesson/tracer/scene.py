@@ -151,7 +151,8 @@ class Path:
         # By hand, not the dataclass's: a frozen dataclass sets its fields one
         # object.__setattr__ at a time, a tenth of the time of a traced ray.
         fields = self.__dict__
-        fields["p0"], fields["v0"], fields["points"], fields["directions"] = p0, v0, points, directions
+        fields["p0"], fields["v0"] = p0, v0
+        fields["points"], fields["directions"] = points, directions
         fields["hits"], fields["events"], fields["light"] = hits, events, light
         fields["faces"] = np.full(len(hits), -1) if faces is None else faces
 
