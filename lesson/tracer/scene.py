@@ -482,6 +482,15 @@ class Scene:
         return grow(self, p0, v0, glass, float(min_power), max_depth)
 
     def _rays(self, origins, directions):
+        """The rays checked, as new arrays (N, 3) sharing no memory with the caller's,
+        the directions unit. With numba, float arrays are checked in one compiled pass
+        (`engine.rays`); anything else, a bad ray included, by the numpy checks below."""
+        if self.backend == "numba":
+            from .engine import rays
+
+            checked = rays.checked(origins, directions)
+            if checked is not None:
+                return checked
         o = _validate.vectors(origins, "origins")
         d = _validate.directions(directions, "directions", dtype=o.dtype)
         if o.ndim > 2 or d.ndim > 2:
@@ -492,13 +501,16 @@ class Scene:
             raise _validate.InputError(
                 f"origins and directions must have the same shape, got {o.shape} and {d.shape}"
             )
-        o, d = (np.array(x) for x in np.broadcast_arrays(np.atleast_2d(o), np.atleast_2d(d)))
-        return o, d
+        # o and d are copies already: only a single ray broadcast to N is copied again.
+        o, d = np.atleast_2d(o), np.atleast_2d(d)
+        shape = np.broadcast_shapes(o.shape, d.shape)
+        return tuple(x if x.shape == shape else np.array(np.broadcast_to(x, shape)) for x in (o, d))
 
     def _flat(self, o, d, max_bounces, keep, wavelength, seed, start=0):
         """The `Paths` of rays o, d (numbered from `start`): traced chunk by chunk,
-        the chunks' ragged arrays joined one field at a time (so that the peak is
-        the answer plus one field, not twice the answer)."""
+        each chunk's ragged arrays appended to the answer's, which grow in place
+        (`_append`), so that the peak is the answer and one chunk: no list of
+        parts joined at the end, whose freed memory the allocator may keep."""
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, CHUNK_SLOTS // width)
@@ -507,25 +519,23 @@ class Scene:
             size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
             trace = self._numpy_chunk
         per_ray = np.ndim(wavelength) > 0
-        parts = []
+        # points, directions, hits, events, faces; and the count per ray.
+        fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
+                  np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+        count = np.zeros(len(o), dtype=int)
         for a in range(0, len(o), size):
             part = slice(a, a + size)
             glass = self._glass_rows(wavelength[part] if per_ray else wavelength)
             ids = np.arange(start + a, start + a + len(o[part]), dtype=np.int64)
-            parts.append(trace(o[part], d[part], max_bounces, keep, glass, ids, np.int64(seed)))
-        if not parts:
-            fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
-                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int),
-                      np.empty(0, int)]  # fmt: skip
-        elif len(parts) == 1:
-            fields = parts[0]
-        else:
-            fields = []
-            for k in range(6):
-                fields.append(np.concatenate([p[k] for p in parts]))
-                for p in parts:
-                    p[k] = None
-        points, dirs, hits, events, count, faces = fields
+            *chunk, count[part], faces = trace(o[part], d[part], max_bounces, keep, glass, ids,
+                                               np.int64(seed))  # fmt: skip
+            if a + size >= len(o) and not a:  # the only chunk: its arrays are the answer
+                fields = [*chunk, faces]
+                break
+            for flat, x in zip(fields, [*chunk, faces]):
+                _append(flat, x)
+            del chunk, faces
+        points, dirs, hits, events, faces = fields
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
                      None if seed < 0 else int(seed), self)  # fmt: skip
@@ -619,15 +629,16 @@ class Scene:
         if not again.any():
             return _ragged(first, first[4], dtype)
         rows = glass[again] if len(glass) > 1 else glass
+        # Each pass's padded rows are let go as soon as its ragged part is made.
+        count = first[4].copy()
+        done = (_ragged(first, np.where(again, 0, count), dtype), ~again)
+        del first
         second = self._engine_run(o[again], d[again], max_bounces, False, dtype, rows,
                                   ids[again], seed)  # fmt: skip
-        count = first[4].copy()
         count[again] = second[4]
+        parts = (done, (_ragged(second, second[4], dtype), again))
+        del second, done
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        parts = (
-            (_ragged(first, np.where(again, 0, first[4]), dtype), ~again),
-            (_ragged(second, second[4], dtype), again),
-        )
         fields = [*parts[0][0][:4], parts[0][0][5]]
         flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in fields]
         for part, rays in parts:
@@ -882,11 +893,19 @@ class Scene:
 
 
 def _ragged(out, kept, dtype):
-    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`."""
+    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`:
+    a reshape where every ray kept all its rows, else the rows picked by np.compress
+    (several times faster than a boolean index)."""
     points, dirs, hits, events, count, faces = out
-    mask = np.arange(points.shape[1]) < kept[:, None]
-    return [points[mask].astype(dtype, copy=False), dirs[mask].astype(dtype, copy=False),
-            hits[mask], events[mask], count, faces[mask]]  # fmt: skip
+    width = hits.shape[1]
+    flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1), events.reshape(-1),
+            faces.reshape(-1)]  # fmt: skip
+    if not np.all(kept == width):
+        mask = (np.arange(width) < kept[:, None]).reshape(-1)
+        flat = [x.compress(mask, axis=0) for x in flat]
+    points, dirs, hits, events, faces = flat
+    return [points.astype(dtype, copy=False), dirs.astype(dtype, copy=False), hits, events,
+            count, faces]  # fmt: skip
 
 
 @functools.lru_cache(maxsize=4096)
@@ -902,6 +921,15 @@ def _one_ray_rows(rows):
     events (rows,), then the views passed: points, directions, hits, faces."""
     xyz, ints = np.empty((2, rows, 3)), np.empty((2, rows), dtype=int)
     return xyz, ints, np.empty(rows, dtype=np.int8), xyz[0], xyz[1], ints[0], ints[1]
+
+
+def _append(flat, rows):
+    """Grow `flat` in place by `rows` (same dtype). `flat` owns its memory and no view
+    of it exists (so refcheck is not needed); numpy's resize reallocates, which for
+    a large array only maps more pages (no copy of what it holds, no second copy alive)."""
+    n = len(flat)
+    flat.resize((n + len(rows), *flat.shape[1:]), refcheck=False)
+    flat[n:] = rows
 
 
 def _positions(start, counts):
