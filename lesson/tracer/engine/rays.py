@@ -13,11 +13,15 @@ It answers None for anything else: input that is not a float array, shapes
 that `_rays` refuses, and a bad ray (not finite, or a zero direction); the
 caller then takes the numpy checks, which raise their error and message.
 
->>> o, d = checked(np.zeros((2, 3)), np.array([[0.0, 3.0, 4.0], [2.0, 0.0, 0.0]]))
+The pass itself (compiled, or plain Python without numba), one origin for two rays:
+
+>>> o, d = np.empty((2, 3)), np.empty((2, 3))
+>>> _unit_rays64(np.zeros((1, 3)), np.array([[0.0, 3.0, 4.0], [-2.0, 0.0, 0.0]]), o, d)
+0
 >>> d.tolist()
-[[0.0, 0.6, 0.8], [1.0, 0.0, 0.0]]
->>> checked(np.zeros((1, 3)), np.zeros((1, 3))) is None  # a zero direction
-True
+[[0.0, 0.6, 0.8], [-1.0, 0.0, 0.0]]
+>>> _unit_rays64(np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0]]), o[:1], d[:1])  # one bad ray
+1
 """
 
 import math

@@ -1,0 +1,289 @@
+"""The shortcuts around the tracer give what the general way gives, bit for bit.
+
+(a) `Scene.trace` on a plain ray (`_validate.plain_ray`: three Python numbers,
+    or a float64 array of shape (3,)) against the same call with the shortcut
+    turned off: the same Path, and on bad input the same error and message.
+(b) The compiled check of many rays (`engine.rays.checked`) against
+    `_validate.vectors` and `directions`, on random and extreme rays; a bad ray
+    is refused with the numpy checks' message.
+(c) `trace_many` with the compiled check, the in-place joining of chunks and
+    the ragged arrays by reshape or compress: the same `Paths` as the numpy
+    checks give, and as the numpy backend (within its few ulps).
+"""
+
+from importlib.resources import files
+
+import numpy as np
+import pytest
+from test_engine import assert_same
+
+import lesson
+from lesson import Scene, Sphere, _validate
+from lesson.tracer import scene as scene_module
+from lesson.tracer.scenefile import load_scene
+
+numba_here = scene_module._numba_available()
+needs_numba = pytest.mark.skipif(not numba_here, reason="numba is not installed")
+BACKENDS = ["numpy", pytest.param("numba", marks=needs_numba)]
+
+
+def exercise4(backend):
+    scene, p0, v0, max_bounces = load_scene(files("lesson") / "examples" / "exercise4.json")
+    return scene.using(backend), p0, v0, max_bounces
+
+
+def general(monkeypatch):
+    """Turn the plain-ray shortcut off (for the rest of the test)."""
+    monkeypatch.setattr(_validate, "plain_ray", lambda p0, v0: None)
+
+
+def assert_same_path(a, b):
+    for name in ("p0", "v0", "points", "directions", "hits", "faces"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape, name
+        assert x.tobytes() == y.tobytes(), name
+    assert a.events == b.events
+
+
+# === (a) One plain ray === #
+
+RAYS = [
+    ([1.0, 0.0, -2.0], [1.0, 1.0, 5.0]),  # exercise 4's
+    ((1.0, 0.0, -2.0), (1.0, 1.0, 5.0)),
+    ([1, 0, -2], [1, 1, 5]),  # ints
+    ([1, 0.0, -2], (1, 1.0, 5)),  # ints and floats
+    (np.array([1.0, 0.0, -2.0]), np.array([1.0, 1.0, 5.0])),
+    (np.array([1.0, 0.0, -2.0]), np.array([1.0, 1.0, 5.0], dtype=np.float32)),
+    (np.array([1.0, 0.0, -2.0, 7.0])[:3], np.array([1.0, 9.0, 1.0, 9.0, 5.0])[::2]),  # views
+    ([1.0, 0.0, -2.0], [1e200, 1e200, 5e200]),  # huge: scaled before the length
+    ([1.0, 0.0, -2.0], [1e-200, 1e-200, 5e-200]),  # tiny
+    ([1.0, 0.0, -2.0], [5e-324, 5e-324, 2.5e-323]),  # subnormal
+    ([1.0, -0.0, -2.0], [0.3, 0.1, 1.7]),
+    ([1.0, 0.0, -2.0], [2**53, 2**53, 5 * 2**50]),  # the largest exact ints
+    ([1.0, 0.0, -2.0], [2**53 + 1, 1, 5]),  # beyond: the general way
+    (np.array([1.0, 0.0, -2.0], dtype=np.float32), np.array([1.0, 1.0, 5.0], np.float32)),
+    ([np.float64(1), 0.0, -2.0], [1.0, 1.0, np.float32(5)]),  # numpy scalars
+    ([True, 0, -2], [1, 1, 5]),  # a bool among ints: numpy reads it as 1 (as before)
+]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("p0, v0", RAYS)
+def test_a_plain_ray_gives_the_general_path(backend, p0, v0, monkeypatch):
+    scene, _, _, max_bounces = exercise4(backend)
+    fast = scene.trace(p0, v0, max_bounces)
+    general(monkeypatch)
+    slow = scene.trace(p0, v0, max_bounces)
+    assert_same_path(fast, slow)
+    assert fast.p0.dtype == (np.float32 if getattr(p0, "dtype", None) == np.float32 else float)
+    assert not np.shares_memory(fast.p0, p0) and not np.shares_memory(fast.v0, v0)
+
+
+def test_plain_rays_take_the_shortcut_and_others_do_not():
+    assert _validate.plain_ray([1, 2, 3], (0.0, 0.0, 2.0))[1] == (1.0, 2.0, 3.0, 0.0, 0.0, 1.0)
+    assert _validate.plain_ray(np.ones(3), np.ones(3, np.float32)) is not None
+    for p0 in (np.ones(3, np.float32), [1, 2], [1, 2, 3, 4], [[1, 2, 3]], np.ones((1, 3)),
+               [True, 0, 0], [1, 2, 3j], "abc", [np.float64(1), 2.0, 3.0],
+               np.ones(3).astype(">f8")):  # fmt: skip
+        assert _validate.plain_ray(p0, [0, 0, 1]) is None, p0
+    assert _validate.plain_ray([0, 0, 0], [1e308, 1e308, 1e308]) is None  # sum overflows
+
+
+def test_the_shortcut_scales_as_directions_does():
+    rng = np.random.default_rng(0)
+    v = rng.standard_normal((3000, 3)) * 10.0 ** rng.integers(-300, 300, (3000, 1))
+    v[::7, 1] = 0.0
+    for row in v:
+        (_, fast), floats = _validate.plain_ray([0.0, 0.0, 0.0], row.tolist())
+        slow = _validate.directions(row, "v0")
+        assert fast.tobytes() == slow.tobytes() and floats[3:] == tuple(slow.tolist())
+
+
+BAD = [
+    ([np.nan, 0, 0], [0, 0, 1]),
+    ([0, 0, 0], [np.inf, 0, 0]),
+    ([0, 0, 0], [0, 0, 0]),  # zero vector
+    ([0, 0, 0], [1e-320 * 0, 0.0, -0.0]),
+    ([0, 0, 0], [0, 1]),  # wrong shape
+    ([0, 0, 0], [[0, 0, 1]]),
+    ([0, 0, 0, 0], [0, 0, 1]),
+    ([0, 0, 0], [0, 0, 1j]),  # complex
+    ([0, 0, 0j], [0, 0, 1]),
+    ([True, False, True], [0, 0, 1]),  # bool
+    ([0, 0, 0], np.array([0, 0, 1], dtype=bool)),
+    (["0", "0", "0"], [0, 0, 1]),  # strings
+    ([0, 0, 0], "001"),
+    ([0, 0, 0], [0, 0, 10**400]),  # beyond the float range
+    (np.array([0, 0, np.nan]), np.array([0, 0, 1.0])),
+    (np.array([0, 0, 0.0]), np.array([0, 0, 0.0])),
+]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("p0, v0", BAD)
+def test_bad_plain_rays_raise_the_general_error(backend, p0, v0, monkeypatch):
+    scene = exercise4(backend)[0]
+    with pytest.raises(lesson.InputError) as fast:
+        scene.trace(p0, v0)
+    general(monkeypatch)
+    with pytest.raises(lesson.InputError) as slow:
+        scene.trace(p0, v0)
+    assert str(fast.value) == str(slow.value) and type(fast.value) is type(slow.value)
+    assert "p0" in str(fast.value) or "v0" in str(fast.value)
+
+
+def test_spare_rows_are_not_shared_between_paths():
+    scene, p0, v0, max_bounces = exercise4("auto")  # numba's, or plain Python's
+    one = scene.trace(p0, v0, max_bounces)
+    points = one.points.copy()
+    two = scene.trace(p0, [1.0, 1.0, 5.1], max_bounces)
+    assert len(one) == len(two) == 4 and not np.array_equal(two.points, points)
+    assert np.array_equal(one.points, points)  # not overwritten by the second ray
+    for a, b in zip((one.points, one.directions, one.hits), (two.points, two.directions, two.hits)):
+        assert not np.shares_memory(a, b)
+
+
+# === (b) The compiled check of many rays === #
+
+
+def extreme_rays(n, dtype, seed=1):
+    """Origins and directions over the float range, zeros and -0 among the components."""
+    rng = np.random.default_rng(seed)
+    top = 300 if dtype == np.float64 else 35
+    d = rng.standard_normal((n, 3)) * 10.0 ** rng.integers(-top, top, (n, 1))
+    d *= 10.0 ** rng.integers(-6, 7, (n, 3))  # components of different sizes too
+    d[::5, 0], d[1::5, 2] = 0.0, -0.0
+    o = rng.standard_normal((n, 3)) * 10.0 ** rng.integers(-top, top, (n, 1))
+    with np.errstate(over="ignore"):
+        o, d = o.astype(dtype), d.astype(dtype)
+    keep = np.isfinite(d).all(axis=1) & np.isfinite(o).all(axis=1) & (d != 0).any(axis=1)
+    return o[keep], d[keep]
+
+
+@needs_numba
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_compiled_check_is_the_numpy_one_bit_for_bit(dtype):
+    from lesson.tracer.engine import rays
+
+    o, d = extreme_rays(20_000, dtype)
+    assert len(o) > 15_000
+    got = rays.checked(o, d)
+    assert got is not None
+    want_o = _validate.vectors(o, "origins")
+    want_d = _validate.directions(d, "directions", dtype=want_o.dtype)
+    for x, y in zip(got, (want_o, want_d)):
+        assert x.dtype == dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    assert not np.shares_memory(got[0], o) and not np.shares_memory(got[1], d)
+
+
+@needs_numba
+def test_compiled_check_broadcasts_and_converts_as_rays_does(monkeypatch):
+    from lesson.tracer.engine import rays
+
+    # (float32 values: the conversions to float32 below are exact, never inf)
+    o, d = (x.astype(np.float64) for x in extreme_rays(500, np.float32, seed=2))
+    one_o, one_d = o[0], d[0]
+    cases = [
+        (o, d), (one_o, d), (o, one_d), (one_o, one_d), (np.broadcast_to(one_o, o.shape), d),
+        (o, np.broadcast_to(one_d, d.shape)), (o[::2][:100], d[1::2][:100]), (o.astype(np.float32), d),
+        (o, d.astype(np.float32)), (o.tolist(), d.tolist()), (np.zeros((0, 3)), np.ones((0, 3))),
+    ]  # fmt: skip
+    scene = Scene([Sphere([0, 0, 0], 1)], backend="numba")
+    for origins, directions in cases:
+        fast = scene._rays(origins, directions)
+        with monkeypatch.context() as m:
+            m.setattr(rays, "checked", lambda *a: None)
+            slow = scene._rays(origins, directions)
+        for x, y in zip(fast, slow):
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+            assert x.flags.c_contiguous and x.flags.writeable and x.base is None
+
+
+BAD_MANY = [
+    (np.zeros((4, 3)), np.array([[0, 0, 1.0]] * 3 + [[0, 0, 0.0]])),  # a zero direction
+    (np.zeros((4, 3)), np.array([[0, 0, 1.0]] * 3 + [[np.nan, 0, 1]])),
+    (np.array([[0, 0, 1.0]] * 3 + [[np.inf, 0, 1]]), np.ones((4, 3))),
+    (np.zeros((4, 3)), np.ones((3, 3))),  # shapes
+    (np.zeros((1, 3)), np.ones((3, 3))),
+    (np.zeros((4, 3, 1)), np.ones((4, 3))),
+    (np.zeros((4, 2)), np.ones((4, 3))),
+    (np.zeros((2, 3), np.float32), np.array([[0, 0, 1e300], [0, 0, 1]])),  # inf in float32
+    (np.zeros((2, 3)), np.array([[0, 0, 1e-46], [0, 0, 1]], np.float32) * 0),
+    (np.zeros((2, 3)), np.ones((2, 3), dtype=complex)),
+    (np.zeros((2, 3)), np.ones((2, 3), dtype=bool)),
+]
+
+
+@needs_numba
+@pytest.mark.parametrize("origins, directions", BAD_MANY)
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")  # 1e300 to f32
+def test_bad_rays_are_refused_with_the_numpy_message(origins, directions):
+    messages = []
+    for backend in ("numba", "numpy"):
+        with pytest.raises(lesson.InputError) as error:
+            Scene([Sphere([0, 0, 0], 1)], backend=backend).trace_many(origins, directions)
+        messages.append(str(error.value))
+    assert messages[0] == messages[1]
+    assert "origins" in messages[0] or "directions" in messages[0]
+
+
+# === (c) trace_many's answers === #
+
+
+def exercise4_rays(n, seed=4):
+    """As benchmarks/peers.py: origins round p0, directions round v0 (half of them hit)."""
+    _, p0, v0, _ = exercise4("numpy")
+    rng = np.random.default_rng(seed)
+    v0 = np.asarray(v0, float) / np.linalg.norm(v0)
+    o = np.asarray(p0, float) + 0.5 * rng.standard_normal((n, 3))
+    d = v0 + 0.2 * rng.standard_normal((n, 3))
+    return o, d
+
+
+def assert_same_paths(a, b):
+    for name in ("flat_points", "flat_directions", "flat_hits", "flat_events", "flat_faces",
+                 "count", "kept", "origins", "v0"):  # fmt: skip
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+
+
+@needs_numba
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("max_bounces, keep", [(1, "all"), (4, "all"), (12, "all"), (12, "last")])
+def test_trace_many_is_unchanged(dtype, max_bounces, keep, monkeypatch):
+    from lesson.tracer.engine import rays
+
+    o, d = (x.astype(dtype) for x in exercise4_rays(3000))
+    scene = exercise4("numba")[0]
+    got = scene.trace_many(o, d, max_bounces, keep=keep)
+    assert 0 < np.count_nonzero(got.count) < len(o)  # some rays hit, some do not
+    # The numpy checks and one chunk, joined as before: the same bits.
+    monkeypatch.setattr(rays, "checked", lambda *a: None)
+    assert_same_paths(got, scene.trace_many(o, d, max_bounces, keep=keep))
+    # Many chunks, appended in place (several rays of 12 events traced twice).
+    monkeypatch.setattr(scene_module, "CHUNK_SLOTS", 256)
+    assert_same_paths(got, scene.trace_many(o, d, max_bounces, keep=keep))
+    # And the numpy backend, within the engine's few ulps (tests/test_engine.py).
+    assert_same(got, scene.using("numpy").trace_many(o, d, max_bounces, keep=keep))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_ragged_by_reshape_and_by_compress(backend, monkeypatch):
+    """Every ray hitting (reshape) and some missing (compress), in one chunk and many."""
+    scene = Scene([Sphere([0, 0, 0], 1, glass=1.5)], backend=backend)  # in and out: 2 events
+    n = 400
+    d = np.tile([0.0, 0.0, 1.0], (n, 1))
+    o = np.column_stack([np.linspace(-0.5, 0.5, n), np.zeros(n), np.full(n, -5.0)])
+    for max_bounces in (1, 2):
+        whole = scene.trace_many(o, d, max_bounces)
+        assert np.all(whole.count == max_bounces)  # the reshape
+        o2 = o.copy()
+        o2[::3, 0] = 7.0  # these miss
+        part = scene.trace_many(o2, d, max_bounces)
+        assert np.array_equal(part.count, np.where(np.arange(n) % 3, max_bounces, 0))
+        assert np.array_equal(part.flat_points, whole.points[np.arange(n) % 3 > 0].reshape(-1, 3))
+        with monkeypatch.context() as m:
+            m.setattr(scene_module, "CHUNK_SLOTS", 16)
+            m.setattr(scene_module, "CHUNK_PAIRS", 16)
+            assert_same_paths(part, scene.trace_many(o2, d, max_bounces))
+            assert_same_paths(whole, scene.trace_many(o, d, max_bounces))
