@@ -12,6 +12,11 @@ that the backends agree ray by ray. Each figure is the best of a few repeats,
 the least noisy estimate on a shared machine. numba's threads follow its own
 setting (NUMBA_NUM_THREADS); `--threads` sets it.
 
+For numba, the Python around the compiled loop: the time of the first-hit
+`trace_many` outside the kernel (the checks of the rays, the ragged arrays)
+as a share of the kernel's, chunk by chunk as `trace_many` runs it, and the
+speed-up of that `trace_many` on two threads over one (the serial part caps it).
+
 Last, the memory of `trace_many` on `--memory-rays` rays of exercise 6 with 10
 bounces, each backend in a fresh process: the peak resident set above the
 process's baseline (the rays made and the tracer warmed up), and tracemalloc's
@@ -76,6 +81,42 @@ def measure(backend, args):
     calls = 500
     runs = best_of(args.repeats, lambda: [scene4.trace(p0, v0, max_bounces4) for _ in range(calls)])
     out["one"] = runs / calls
+    if backend == "numba":
+        out.update(overhead(scene4, o4, d4, args.repeats))
+    return out
+
+
+def overhead(scene, o, d, repeats):
+    """{"outside": the first-hit trace_many's time outside the kernel / the kernel's,
+    "scaling": its time on one thread / on two} (the latter if numba has two)."""
+    import numba
+
+    from lesson.tracer import scene as scene_module
+
+    before = numba.get_num_threads()
+    oo, dd = scene._rays(o, d)
+    glass = scene._glass_rows(None)
+    size = scene_module.CHUNK_SLOTS  # trace_many's chunks of first hits
+
+    def kernel():
+        for a in range(0, len(oo), size):
+            ids = np.arange(a, a + len(oo[a : a + size]), dtype=np.int64)
+            scene._engine_run(oo[a : a + size], dd[a : a + size], 1, False, oo.dtype, glass,
+                              ids, -1)  # fmt: skip
+
+    out = {}
+    try:
+        times = {}
+        for threads in (1, 2) if numba.config.NUMBA_NUM_THREADS >= 2 else (1,):
+            numba.set_num_threads(threads)
+            times[threads] = best_of(repeats, lambda: scene.trace_many(o, d, 1))
+            if threads == 1:
+                inside = best_of(repeats, kernel)
+                out["outside"] = (times[1] - inside) / inside
+        if 2 in times:
+            out["scaling"] = times[1] / times[2]
+    finally:
+        numba.set_num_threads(before)
     return out
 
 
@@ -152,6 +193,13 @@ def main():
         if len(vals) > 1:
             ratio = f"{vals[0] / vals[1] if unit == 'us' else vals[1] / vals[0]:12.1f} x"
         print(f"  {label:44}" + "".join(f"{s:>14}" for s in shown) + f"   {ratio}")
+    if "outside" in results.get("numba", {}):
+        numba_ = results["numba"]
+        print(
+            f"  numba, exercise 4 first hits: time outside the kernel "
+            f"{100 * numba_['outside']:.0f} % of the kernel's (one thread)"
+            + (f"; 2 threads / 1 thread {numba_['scaling']:.2f} x" if "scaling" in numba_ else "")
+        )
     if args.memory_rays:
         print(
             f"trace_many, {args.memory_rays} rays of exercise 6, 10 bounces (fresh process each):"

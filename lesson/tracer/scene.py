@@ -686,22 +686,25 @@ class Scene:
         rows = max(max_bounces, 1)
         # The output rows, taken from the scene's spare ones if it has some (list.pop
         # and append are atomic: no two threads get the same), else new.
-        spare = self._spare.get(rows) if rows <= SPARE_ROWS else None
+        spare = self._spare.get(rows)
         out = spare.pop() if spare else _one_ray_rows(rows)
-        xyz, ints, events, points, dirs, hits, faces = out
+        xyz, ints, events, *views = out
         ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
         k = tracer.trace_one(p0.dtype == np.float32)(
             ox, oy, oz, dx, dy, dz, geom, info, glass.tolist() if python else glass, seed,
-            spawn, t_min, extent, delta_f, gamma, max_bounces, points, dirs, hits, events,
-            meshes, faces,
+            spawn, t_min, extent, delta_f, gamma, max_bounces, *views[:3], events, meshes,
+            views[3],
         )  # fmt: skip
         # Copies of the first k rows: a Path holds its events alone, and the rows go
         # back to the spares.
-        xyz = xyz[:, :k].copy() if p0.dtype == np.float64 else xyz[:, :k].astype(p0.dtype)
-        ints, names = ints[:, :k].copy(), _event_names(events.tobytes()[:k])
-        if rows <= SPARE_ROWS:
-            self._spare.setdefault(rows, []).append(out)
-        return Path(p0, v0, xyz[0], xyz[1], ints[0], names, ints[1], light)
+        points, dirs = xyz[:k].astype(p0.dtype), xyz[rows : rows + k].astype(p0.dtype)
+        hits, faces = ints[:k].copy(), ints[rows : rows + k].copy()
+        names = _event_names(events.tobytes()[:k])
+        if spare is not None:
+            spare.append(out)
+        elif rows <= SPARE_ROWS:
+            self._spare[rows] = [out]
+        return Path(p0, v0, points, dirs, hits, names, faces, light)
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
 
@@ -916,11 +919,12 @@ def _event_names(codes):
 
 
 def _one_ray_rows(rows):
-    """Output rows for one ray, for `engine.tracer.trace_one`: one buffer for the
-    points and directions (2, rows, 3), one for the hits and faces (2, rows), the
-    events (rows,), then the views passed: points, directions, hits, faces."""
-    xyz, ints = np.empty((2, rows, 3)), np.empty((2, rows), dtype=int)
-    return xyz, ints, np.empty(rows, dtype=np.int8), xyz[0], xyz[1], ints[0], ints[1]
+    """Output rows for one ray (`engine.tracer.trace_one`): the points then the
+    directions (2 rows, 3), the hits then the faces (2 rows,), the events (rows,),
+    then the views passed: points, directions, hits, faces."""
+    xyz, ints = np.empty((2 * rows, 3)), np.empty(2 * rows, dtype=int)
+    views = xyz[:rows], xyz[rows:], ints[:rows], ints[rows:]
+    return xyz, ints, np.empty(rows, dtype=np.int8), *views
 
 
 def _append(flat, rows):
