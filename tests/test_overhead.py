@@ -287,3 +287,23 @@ def test_ragged_by_reshape_and_by_compress(backend, monkeypatch):
             m.setattr(scene_module, "CHUNK_PAIRS", 16)
             assert_same_paths(part, scene.trace_many(o2, d, max_bounces))
             assert_same_paths(whole, scene.trace_many(o, d, max_bounces))
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_gather_is_the_boolean_index(dtype):
+    from lesson.tracer.engine.ragged import gather
+
+    rng = np.random.default_rng(3)
+    n, width = 500, 6
+    points, dirs = rng.standard_normal((2, n, width, 3)).astype(dtype).astype(np.float64)
+    hits, faces = rng.integers(-1, 9, (2, n, width))
+    events = rng.integers(0, 3, (n, width)).astype(np.int8)
+    kept = rng.integers(0, width + 1, n)
+    mask = np.arange(width) < kept[:, None]
+    got = gather(points, dirs, hits, events, faces, kept, dtype)
+    for x, y in zip(got, (points[mask].astype(dtype), dirs[mask].astype(dtype), hits[mask],
+                          events[mask], faces[mask])):  # fmt: skip
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    for bad in (kept[1:], np.where(kept == 0, width + 1, kept), kept - 1):
+        with pytest.raises(ValueError, match="kept"):
+            gather(points, dirs, hits, events, faces, bad, dtype)

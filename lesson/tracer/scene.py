@@ -897,18 +897,17 @@ class Scene:
 
 def _ragged(out, kept, dtype):
     """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`:
-    a reshape where every ray kept all its rows, else the rows picked by np.compress
-    (several times faster than a boolean index)."""
+    a reshape where every ray kept all its rows, else `engine.ragged.gather`."""
     points, dirs, hits, events, count, faces = out
-    width = hits.shape[1]
-    flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1), events.reshape(-1),
-            faces.reshape(-1)]  # fmt: skip
-    if not np.all(kept == width):
-        mask = (np.arange(width) < kept[:, None]).reshape(-1)
-        flat = [x.compress(mask, axis=0) for x in flat]
-    points, dirs, hits, events, faces = flat
-    return [points.astype(dtype, copy=False), dirs.astype(dtype, copy=False), hits, events,
-            count, faces]  # fmt: skip
+    if np.all(kept == hits.shape[1]):
+        flat = [points.reshape(-1, 3).astype(dtype, copy=False),
+                dirs.reshape(-1, 3).astype(dtype, copy=False), hits.reshape(-1),
+                events.reshape(-1), faces.reshape(-1)]  # fmt: skip
+    else:
+        from .engine.ragged import gather
+
+        flat = gather(points, dirs, hits, events, faces, kept, dtype)
+    return [*flat[:4], count, flat[4]]
 
 
 @functools.lru_cache(maxsize=4096)

@@ -1,0 +1,54 @@
+"""The compiled tracer's padded output made ragged, in one compiled pass.
+
+`trace_rays` writes ray i's events to rows (i, 0), (i, 1), ... of padded arrays
+(N, W, ...); `gather` copies the first kept[i] rows of each ray, ray after
+ray, into flat arrays (E, ...), E = kept.sum(), the points and directions in
+the rays' dtype (float32 values held as float64 are copied exactly). It is
+what numpy's boolean indexing (or `np.compress`) of the padded arrays with the
+mask j < kept[i] gives, without the mask, several times faster; without numba
+it is that np.compress.
+
+>>> points = np.arange(12.0).reshape(2, 2, 3)
+>>> ids = np.array([[10, 11], [20, 21]])
+>>> flat = gather(points, points, ids, ids.astype(np.int8), ids, np.array([1, 2]), np.float64)
+>>> flat[0].tolist(), flat[2].tolist()
+([[0.0, 1.0, 2.0], [6.0, 7.0, 8.0], [9.0, 10.0, 11.0]], [10, 20, 21])
+"""
+
+import numpy as np
+
+from .triangle import COMPILED, jit
+
+
+@jit
+def _gather(points, dirs, hits, events, faces, kept, flat_points, flat_dirs, flat_hits,
+            flat_events, flat_faces):  # fmt: skip
+    """Rows j < kept[i] of each ray i of the padded arrays, in order, to the flat ones."""
+    at = 0
+    for i in range(len(kept)):
+        for j in range(kept[i]):
+            for c in range(3):
+                flat_points[at, c] = points[i, j, c]
+                flat_dirs[at, c] = dirs[i, j, c]
+            flat_hits[at], flat_events[at], flat_faces[at] = hits[i, j], events[i, j], faces[i, j]
+            at += 1
+
+
+def gather(points, dirs, hits, events, faces, kept, dtype):
+    """[points, directions (E, 3) in `dtype`, hits, events, faces (E,)]: the first
+    kept[i] rows of each ray i of the padded (N, W, ...) arrays (see the module)."""
+    n, width = hits.shape
+    if kept.shape != (n,) or (n and not 0 <= kept.min() <= kept.max() <= width):
+        # The compiled loop does not check bounds: a wrong count would read past them.
+        raise ValueError(f"kept must be ({n},) counts from 0 to {width}, got {kept!r}")
+    if not COMPILED:  # as plain Python the loop would be slow: numpy's way
+        mask = (np.arange(width) < kept[:, None]).reshape(-1)
+        flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1),
+                events.reshape(-1), faces.reshape(-1)]  # fmt: skip
+        flat = [x.compress(mask, axis=0) for x in flat]
+        return [flat[0].astype(dtype, copy=False), flat[1].astype(dtype, copy=False), *flat[2:]]
+    total = int(kept.sum())
+    out = [np.empty((total, 3), dtype), np.empty((total, 3), dtype), np.empty(total, hits.dtype),
+           np.empty(total, events.dtype), np.empty(total, faces.dtype)]  # fmt: skip
+    _gather(points, dirs, hits, events, faces, np.ascontiguousarray(kept, dtype=np.int64), *out)
+    return out
