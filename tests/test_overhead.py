@@ -11,7 +11,9 @@
     checks give, and as the numpy backend (within its few ulps).
 """
 
+import importlib.util
 from importlib.resources import files
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,14 +232,13 @@ def test_bad_rays_are_refused_with_the_numpy_message(origins, directions):
 # === (c) trace_many's answers === #
 
 
-def exercise4_rays(n, seed=4):
-    """As benchmarks/peers.py: origins round p0, directions round v0 (half of them hit)."""
-    _, p0, v0, _ = exercise4("numpy")
-    rng = np.random.default_rng(seed)
-    v0 = np.asarray(v0, float) / np.linalg.norm(v0)
-    o = np.asarray(p0, float) + 0.5 * rng.standard_normal((n, 3))
-    d = v0 + 0.2 * rng.standard_normal((n, 3))
-    return o, d
+def exercise4_rays(n):
+    """benchmarks/peers.py's rays about exercise 4's (half of them hit)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py"
+    spec = importlib.util.spec_from_file_location("peers_bench", path)
+    peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(peers)
+    return peers.exercise4_rays(n)
 
 
 def assert_same_paths(a, b):
