@@ -509,8 +509,9 @@ class Scene:
     def _flat(self, o, d, max_bounces, keep, wavelength, seed, start=0):
         """The `Paths` of rays o, d (numbered from `start`): traced chunk by chunk,
         each chunk's ragged arrays appended to the answer's, which grow in place
-        (`_append`), so that the peak is the answer and one chunk: no list of
-        parts joined at the end, whose freed memory the allocator may keep."""
+        (`_grow`; the engine writes its chunks there itself), so that the peak is
+        the answer and one chunk: no list of parts joined at the end, whose freed
+        memory the allocator may keep."""
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, CHUNK_SLOTS // width)
@@ -527,9 +528,13 @@ class Scene:
             part = slice(a, a + size)
             glass = self._glass_rows(wavelength[part] if per_ray else wavelength)
             ids = np.arange(start + a, start + a + len(o[part]), dtype=np.int64)
+            if len(o) > size and self.backend == "numba":  # written straight to `fields`
+                count[part] = trace(o[part], d[part], max_bounces, keep, glass, ids,
+                                    np.int64(seed), into=fields)[4]  # fmt: skip
+                continue
             *chunk, count[part], faces = trace(o[part], d[part], max_bounces, keep, glass, ids,
                                                np.int64(seed))  # fmt: skip
-            if a + size >= len(o) and not a:  # the only chunk: its arrays are the answer
+            if len(o) <= size:  # the only chunk: its arrays are the answer
                 fields = [*chunk, faces]
                 break
             for flat, x in zip(fields, [*chunk, faces]):
@@ -594,8 +599,9 @@ class Scene:
             return np.full((1, len(self.objects) + 1), np.nan)
         return self._glass.astype(np.float64)[None]
 
-    def _engine_chunk(self, o, d, max_bounces, keep, glass, ids, seed):
-        """[points, directions, hits, events, count, faces] of rays o, d, by the engine.
+    def _engine_chunk(self, o, d, max_bounces, keep, glass, ids, seed, into=None):
+        """[points, directions, hits, events, count, faces] of rays o, d, by the engine;
+        with `into` (five flat arrays, as `_ragged`), the events appended to them.
 
         `glass` (G, M + 1) float64 holds the objects' indices, row i for ray i
         (G = n) or row 0 for all (G = 1), NaN for a mirror; `ids` (n,) int64 are
@@ -623,11 +629,11 @@ class Scene:
         seed = int(seed)
         if last or max_bounces <= ENGINE_SLOTS:
             out = self._engine_run(o, d, max_bounces, last, dtype, glass, ids, seed)
-            return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype)
+            return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype, into)
         first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype, glass, ids, seed)
         again = first[4] == ENGINE_SLOTS
         if not again.any():
-            return _ragged(first, first[4], dtype)
+            return _ragged(first, first[4], dtype, into)
         rows = glass[again] if len(glass) > 1 else glass
         # Each pass's padded rows are let go as soon as its ragged part is made.
         count = first[4].copy()
@@ -639,12 +645,14 @@ class Scene:
         parts = (done, (_ragged(second, second[4], dtype), again))
         del second, done
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        fields = [*parts[0][0][:4], parts[0][0][5]]
-        flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in fields]
+        total, fields = int(count.sum()), [*parts[0][0][:4], parts[0][0][5]]
+        flat = (_grow(into, total) if into is not None else
+                [np.empty((total, *x.shape[1:]), x.dtype) for x in fields])  # fmt: skip
         for part, rays in parts:
             at = _positions(start[rays], count[rays])
             for f, x in zip(flat, [*part[:4], part[5]]):
                 f[at] = x
+        flat = flat if into is None else into  # (the views of into's new rows go at return)
         return [*flat[:4], count, flat[4]]
 
     def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed):
@@ -895,18 +903,24 @@ class Scene:
         return {"normals": normals, "cos_i": cos_i, "cos_t": cos_t, "R": R, "power": power}
 
 
-def _ragged(out, kept, dtype):
+def _ragged(out, kept, dtype, into=None):
     """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`:
-    a reshape where every ray kept all its rows, else `engine.ragged.gather`."""
+    a reshape where every ray kept all its rows, else `engine.ragged.gather`. With
+    `into` (five flat arrays), appended to them (`_grow`), which are then returned."""
     points, dirs, hits, events, count, faces = out
+    tails = None if into is None else _grow(into, int(kept.sum()))
     if np.all(kept == hits.shape[1]):
         flat = [points.reshape(-1, 3).astype(dtype, copy=False),
                 dirs.reshape(-1, 3).astype(dtype, copy=False), hits.reshape(-1),
                 events.reshape(-1), faces.reshape(-1)]  # fmt: skip
+        if tails is not None:
+            for tail, x in zip(tails, flat):
+                tail[...] = x
     else:
         from .engine.ragged import gather
 
-        flat = gather(points, dirs, hits, events, faces, kept, dtype)
+        flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
+    flat = flat if into is None else into  # (the views of into's new rows go at return)
     return [*flat[:4], count, flat[4]]
 
 
@@ -926,13 +940,25 @@ def _one_ray_rows(rows):
     return xyz, ints, np.empty(rows, dtype=np.int8), *views
 
 
+def _grow(flat, rows):
+    """Grow each array of `flat` in place by `rows` rows; returns views of the new rows.
+
+    numpy's resize reallocates, which for a large array only maps more pages: no
+    copy of what it holds, no second copy alive. No view of the arrays may exist
+    then (refcheck=False skips numpy's check, which a list holding them would
+    fail): the views returned are a function's locals, gone when it returns."""
+    tails = []
+    for f in flat:
+        n = len(f)
+        f.resize((n + rows, *f.shape[1:]), refcheck=False)
+        tails.append(f[n:])
+    return tails
+
+
 def _append(flat, rows):
-    """Grow `flat` in place by `rows` (same dtype). `flat` owns its memory and no view
-    of it exists (so refcheck is not needed); numpy's resize reallocates, which for
-    a large array only maps more pages (no copy of what it holds, no second copy alive)."""
-    n = len(flat)
-    flat.resize((n + len(rows), *flat.shape[1:]), refcheck=False)
-    flat[n:] = rows
+    """Grow `flat` in place by `rows` (`_grow`)."""
+    (tail,) = _grow([flat], len(rows))
+    tail[...] = rows
 
 
 def _positions(start, counts):

@@ -34,9 +34,10 @@ def _gather(points, dirs, hits, events, faces, kept, flat_points, flat_dirs, fla
             at += 1
 
 
-def gather(points, dirs, hits, events, faces, kept, dtype):
+def gather(points, dirs, hits, events, faces, kept, dtype, out=None):
     """[points, directions (E, 3) in `dtype`, hits, events, faces (E,)]: the first
-    kept[i] rows of each ray i of the padded (N, W, ...) arrays (see the module)."""
+    kept[i] rows of each ray i of the padded (N, W, ...) arrays (see the module),
+    written to `out` (five such arrays) if given, else to new ones."""
     n, width = hits.shape
     if kept.shape != (n,) or (n and not 0 <= kept.min() <= kept.max() <= width):
         # The compiled loop does not check bounds: a wrong count would read past them.
@@ -46,9 +47,18 @@ def gather(points, dirs, hits, events, faces, kept, dtype):
         flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1),
                 events.reshape(-1), faces.reshape(-1)]  # fmt: skip
         flat = [x.compress(mask, axis=0) for x in flat]
-        return [flat[0].astype(dtype, copy=False), flat[1].astype(dtype, copy=False), *flat[2:]]
+        flat = [flat[0].astype(dtype, copy=False), flat[1].astype(dtype, copy=False), *flat[2:]]
+        if out is None:
+            return flat
+        for f, x in zip(out, flat):
+            f[...] = x
+        return out
     total = int(kept.sum())
-    out = [np.empty((total, 3), dtype), np.empty((total, 3), dtype), np.empty(total, hits.dtype),
-           np.empty(total, events.dtype), np.empty(total, faces.dtype)]  # fmt: skip
+    if out is None:
+        out = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
+               np.empty(total, hits.dtype), np.empty(total, events.dtype),
+               np.empty(total, faces.dtype)]  # fmt: skip
+    if [len(f) for f in out] != [total] * 5 or out[0].dtype != dtype:
+        raise ValueError(f"out must be five arrays of {total} rows, got {out!r}")
     _gather(points, dirs, hits, events, faces, np.ascontiguousarray(kept, dtype=np.int64), *out)
     return out
