@@ -308,3 +308,17 @@ def test_gather_is_the_boolean_index(dtype):
     for bad in (kept[1:], np.where(kept == 0, width + 1, kept), kept - 1):
         with pytest.raises(ValueError, match="kept"):
             gather(points, dirs, hits, events, faces, bad, dtype)
+
+
+def test_threads_tracing_one_scene_get_their_own_rows():
+    from concurrent.futures import ThreadPoolExecutor
+
+    scene, p0, _, max_bounces = exercise4("auto")
+    rng = np.random.default_rng(5)
+    v0 = [[1.0, 1.0, 5.0] + 0.05 * rng.standard_normal(3) for _ in range(400)]
+    alone = [scene.trace(p0, v, max_bounces) for v in v0]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda v: scene.trace(p0, v, max_bounces), v0))
+    assert sum(len(a) for a in alone) > 400
+    for a, b in zip(alone, together):
+        assert_same_path(a, b)

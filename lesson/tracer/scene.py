@@ -695,7 +695,10 @@ class Scene:
         # The output rows, taken from the scene's spare ones if it has some (list.pop
         # and append are atomic: no two threads get the same), else new.
         spare = self._spare.get(rows)
-        out = spare.pop() if spare else _one_ray_rows(rows)
+        try:
+            out = spare.pop()
+        except (AttributeError, IndexError):  # none kept for these rows, or all in use
+            out = _one_ray_rows(rows)
         xyz, ints, events, *views = out
         ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
         k = tracer.trace_one(p0.dtype == np.float32)(
