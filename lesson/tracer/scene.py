@@ -509,10 +509,9 @@ class Scene:
     def _flat(self, o, d, max_bounces, keep, wavelength, seed, start=0):
         """The `Paths` of rays o, d (numbered from `start`): traced chunk by chunk,
         each chunk's ragged arrays appended to the answer's, which grow in place
-        (`_grow`; the engine writes its chunks there itself, numpy's small chunks
-        are joined a batch at a time), so that the peak is the answer and about a
-        chunk: no list of parts joined at the end, whose freed memory the
-        allocator may keep. A single chunk (or batch) is the answer as it is."""
+        (`_grow`; the engine writes its chunks there itself), so that the peak is
+        the answer and one chunk: no list of parts joined at the end, whose freed
+        memory the allocator may keep."""
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, CHUNK_SLOTS // width)
@@ -525,7 +524,6 @@ class Scene:
         fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
                   np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
         count = np.zeros(len(o), dtype=int)
-        pending = []  # chunks traced, not yet appended
         for a in range(0, len(o), size):
             part = slice(a, a + size)
             glass = self._glass_rows(wavelength[part] if per_ray else wavelength)
@@ -536,21 +534,12 @@ class Scene:
                 continue
             *chunk, count[part], faces = trace(o[part], d[part], max_bounces, keep, glass, ids,
                                                np.int64(seed))  # fmt: skip
-            pending.append([*chunk, faces])
-            del chunk, faces
-            # Small chunks (numpy's) are joined CHUNK_SLOTS events at a time: few
-            # growths of the answer (each may move it while it is small).
-            if a + size < len(o) and sum(len(x[2]) for x in pending) < CHUNK_SLOTS:
-                continue
-            batch = [pending[0][k] if len(pending) == 1 else
-                     np.concatenate([x[k] for x in pending]) for k in range(5)]  # fmt: skip
-            pending = []
-            if a + size >= len(o) and not len(fields[2]):  # the last batch, and the first
-                fields = batch
+            if len(o) <= size:  # the only chunk: its arrays are the answer
+                fields = [*chunk, faces]
                 break
-            for flat, x in zip(fields, batch):
+            for flat, x in zip(fields, [*chunk, faces]):
                 _append(flat, x)
-            del batch
+            del chunk, faces
         points, dirs, hits, events, faces = fields
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
