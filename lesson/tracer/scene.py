@@ -94,6 +94,8 @@ CHUNK_PAIRS = 1 << 14
 CHUNK_SLOTS = 1 << 18
 # The compiled path's first pass keeps room for this many events per ray.
 ENGINE_SLOTS = 8
+# `trace` keeps spare output rows for one ray up to this many bounces (a few kB).
+SPARE_ROWS = 256
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
@@ -111,7 +113,7 @@ FRESNEL = ("refract", "sample")
 LIGHT = ("cos_i", "cos_t", "R", "power")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Path:
     """One ray's events: `points` (k, 3) where it hit (p0 not included),
     `directions` (k, 3) the unit directions leaving each event, `hits` (k,) the
@@ -145,9 +147,14 @@ class Path:
     # for (a Path traced for its points alone does not pay for its Fresnel terms).
     light: object = field(default=None, repr=False, compare=False)
 
-    def __post_init__(self):
-        if self.faces is None:
-            object.__setattr__(self, "faces", np.full(len(self.hits), -1))
+    def __init__(self, p0, v0, points, directions, hits, events, faces=None, light=None):
+        # By hand, not the dataclass's: a frozen dataclass sets its fields one
+        # object.__setattr__ at a time, a tenth of the time of a traced ray.
+        fields = self.__dict__
+        fields["p0"], fields["v0"] = p0, v0
+        fields["points"], fields["directions"] = points, directions
+        fields["hits"], fields["events"], fields["light"] = hits, events, light
+        fields["faces"] = np.full(len(hits), -1) if faces is None else faces
 
     @functools.cached_property
     def _light(self):
@@ -364,9 +371,12 @@ class Scene:
         # The indices at DEFAULT_WAVELENGTH (None: no glass), for `_engine_glass`.
         default = self._glass_rows(None)[0]
         self._glass = default if np.isfinite(default).any() else None
+        # A Path's light at the fixed indices, made once (`trace` hands it to every Path).
+        self._fixed_light = functools.partial(self._light, glass=self._fixed)
         self._reflectivity = np.array([float(obj.reflectivity) for obj in self.objects] + [np.nan])
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
+        self._spare = {}  # rows -> spare output rows of one traced ray (_engine_path)
         # A kind the compiled tracer does not know (engine_id None) is traced by
         # numpy under backend="auto".
         other = sorted({obj.kind for obj in self.objects if obj.engine_id is None})
@@ -394,16 +404,19 @@ class Scene:
         >>> scene.trace([0, 0, -5], [0, 0, 1], fresnel="sample", seed=1).events
         ('refract', 'refract')
         """
-        p0, v0 = _one_ray(p0, v0, "trace_many")
-        max_bounces = _bounces(max_bounces)
+        (p0, v0), floats = _one_ray(p0, v0, "trace_many")
+        max_bounces = _count(max_bounces, "max_bounces")
         wavelength = _wavelengths(wavelength, 1)
         seed = _seed(fresnel, seed)
-        glass = self._glass_rows(wavelength)[0]
+        glass = self._glass_rows(wavelength)[0] if self._dispersive else self._fixed
         if self.backend == "numba" or not _numba_available():
             # One ray through the scalar kernels: compiled, or (without numba)
             # as plain Python, which for one ray beats a pass of numpy arrays.
+            if glass is self._fixed:  # the scene's own row, contiguous float64
+                return self._engine_path(p0, v0, max_bounces, glass, seed, self._fixed_light,
+                                         floats)  # fmt: skip
             light = functools.partial(self._light, glass=glass)
-            return self._engine_one(p0, v0, max_bounces, glass, seed, light)
+            return self._engine_one(p0, v0, max_bounces, glass, seed, light, floats)
         return self._flat(p0[None], v0[None], max_bounces, "all", wavelength, seed).path(0)
 
     def trace_many(self, origins, directions, max_bounces=100, keep="all", wavelength=None,
@@ -460,7 +473,7 @@ class Scene:
         """
         from .tree import grow
 
-        p0, v0 = _one_ray(p0, v0, "trace_many")
+        (p0, v0), _ = _one_ray(p0, v0, "trace_many")
         max_depth = _count(max_depth, "max_depth")
         min_power = _validate.real_array(min_power, "min_power", np.float64, "a number in (0, 1]")
         if min_power.ndim or not 0 < min_power <= 1:
@@ -469,6 +482,15 @@ class Scene:
         return grow(self, p0, v0, glass, float(min_power), max_depth)
 
     def _rays(self, origins, directions):
+        """The rays checked, as new arrays (N, 3) sharing no memory with the caller's,
+        the directions unit. With numba, float arrays are checked in one compiled pass
+        (`engine.rays`); anything else, a bad ray included, by the numpy checks below."""
+        if self.backend == "numba":
+            from .engine import rays
+
+            checked = rays.checked(origins, directions)
+            if checked is not None:
+                return checked
         o = _validate.vectors(origins, "origins")
         d = _validate.directions(directions, "directions", dtype=o.dtype)
         if o.ndim > 2 or d.ndim > 2:
@@ -479,13 +501,17 @@ class Scene:
             raise _validate.InputError(
                 f"origins and directions must have the same shape, got {o.shape} and {d.shape}"
             )
-        o, d = (np.array(x) for x in np.broadcast_arrays(np.atleast_2d(o), np.atleast_2d(d)))
-        return o, d
+        # o and d are copies already: only a single ray broadcast to N is copied again.
+        o, d = np.atleast_2d(o), np.atleast_2d(d)
+        shape = np.broadcast_shapes(o.shape, d.shape)
+        return tuple(x if x.shape == shape else np.array(np.broadcast_to(x, shape)) for x in (o, d))
 
     def _flat(self, o, d, max_bounces, keep, wavelength, seed, start=0):
         """The `Paths` of rays o, d (numbered from `start`): traced chunk by chunk,
-        the chunks' ragged arrays joined one field at a time (so that the peak is
-        the answer plus one field, not twice the answer)."""
+        each chunk's ragged arrays appended to the answer's, which grow in place
+        (`_grow`; the engine writes its chunks there itself), so that the peak is
+        the answer and one chunk: no list of parts joined at the end, whose freed
+        memory the allocator may keep."""
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, CHUNK_SLOTS // width)
@@ -494,25 +520,27 @@ class Scene:
             size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
             trace = self._numpy_chunk
         per_ray = np.ndim(wavelength) > 0
-        parts = []
+        # points, directions, hits, events, faces; and the count per ray.
+        fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
+                  np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+        count = np.zeros(len(o), dtype=int)
         for a in range(0, len(o), size):
             part = slice(a, a + size)
             glass = self._glass_rows(wavelength[part] if per_ray else wavelength)
             ids = np.arange(start + a, start + a + len(o[part]), dtype=np.int64)
-            parts.append(trace(o[part], d[part], max_bounces, keep, glass, ids, np.int64(seed)))
-        if not parts:
-            fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
-                      np.empty(0, int), np.empty(0, np.int8), np.empty(0, int),
-                      np.empty(0, int)]  # fmt: skip
-        elif len(parts) == 1:
-            fields = parts[0]
-        else:
-            fields = []
-            for k in range(6):
-                fields.append(np.concatenate([p[k] for p in parts]))
-                for p in parts:
-                    p[k] = None
-        points, dirs, hits, events, count, faces = fields
+            if len(o) > size and self.backend == "numba":  # written straight to `fields`
+                count[part] = trace(o[part], d[part], max_bounces, keep, glass, ids,
+                                    np.int64(seed), into=fields)[4]  # fmt: skip
+                continue
+            *chunk, count[part], faces = trace(o[part], d[part], max_bounces, keep, glass, ids,
+                                               np.int64(seed))  # fmt: skip
+            if len(o) <= size:  # the only chunk: its arrays are the answer
+                fields = [*chunk, faces]
+                break
+            for flat, x in zip(fields, [*chunk, faces]):
+                _append(flat, x)
+            del chunk, faces
+        points, dirs, hits, events, faces = fields
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
                      None if seed < 0 else int(seed), self)  # fmt: skip
@@ -544,7 +572,10 @@ class Scene:
     def _engine_args(self, dtype, python=False):
         """The packed scene and the spawn rule's numbers for `engine.tracer.trace_ray`
         (the glass comes with each call: it may differ from ray to ray)."""
-        key = (np.dtype(dtype), python)
+        try:  # the rays' dtype, an np.dtype: found at once
+            return self._packed[dtype, python]
+        except KeyError:
+            key = (np.dtype(dtype), python)  # (np.float64, the type, hashes otherwise)
         if key not in self._packed:
             from .engine import tracer
 
@@ -568,8 +599,9 @@ class Scene:
             return np.full((1, len(self.objects) + 1), np.nan)
         return self._glass.astype(np.float64)[None]
 
-    def _engine_chunk(self, o, d, max_bounces, keep, glass, ids, seed):
-        """[points, directions, hits, events, count, faces] of rays o, d, by the engine.
+    def _engine_chunk(self, o, d, max_bounces, keep, glass, ids, seed, into=None):
+        """[points, directions, hits, events, count, faces] of rays o, d, by the engine;
+        with `into` (five flat arrays, as `_ragged`), the events appended to them.
 
         `glass` (G, M + 1) float64 holds the objects' indices, row i for ray i
         (G = n) or row 0 for all (G = 1), NaN for a mirror; `ids` (n,) int64 are
@@ -597,27 +629,30 @@ class Scene:
         seed = int(seed)
         if last or max_bounces <= ENGINE_SLOTS:
             out = self._engine_run(o, d, max_bounces, last, dtype, glass, ids, seed)
-            return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype)
+            return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype, into)
         first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype, glass, ids, seed)
         again = first[4] == ENGINE_SLOTS
         if not again.any():
-            return _ragged(first, first[4], dtype)
+            return _ragged(first, first[4], dtype, into)
         rows = glass[again] if len(glass) > 1 else glass
+        # Each pass's padded rows are let go as soon as its ragged part is made.
+        count = first[4].copy()
+        done = (_ragged(first, np.where(again, 0, count), dtype), ~again)
+        del first
         second = self._engine_run(o[again], d[again], max_bounces, False, dtype, rows,
                                   ids[again], seed)  # fmt: skip
-        count = first[4].copy()
         count[again] = second[4]
+        parts = (done, (_ragged(second, second[4], dtype), again))
+        del second, done
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        parts = (
-            (_ragged(first, np.where(again, 0, first[4]), dtype), ~again),
-            (_ragged(second, second[4], dtype), again),
-        )
-        fields = [*parts[0][0][:4], parts[0][0][5]]
-        flat = [np.empty((int(count.sum()), *x.shape[1:]), x.dtype) for x in fields]
+        total, fields = int(count.sum()), [*parts[0][0][:4], parts[0][0][5]]
+        flat = (_grow(into, total) if into is not None else
+                [np.empty((total, *x.shape[1:]), x.dtype) for x in fields])  # fmt: skip
         for part, rays in parts:
             at = _positions(start[rays], count[rays])
             for f, x in zip(flat, [*part[:4], part[5]]):
                 f[at] = x
+        flat = flat if into is None else into  # (the views of into's new rows go at return)
         return [*flat[:4], count, flat[4]]
 
     def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed):
@@ -640,36 +675,47 @@ class Scene:
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 
-    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None):
+    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None, floats=None):
         """The `Path` of one ray (ray number 0 in the draws of sampled splitting),
         `glass_row` (M + 1,) its objects' indices, by the engine: compiled, or
-        plain Python without numba."""
-        python = self.backend != "numba"
-        (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
-         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
+        plain Python without numba. `floats`: p0 and v0 as six Python floats
+        (`_validate.plain_ray`), if the caller has them."""
         glass = np.ascontiguousarray(glass_row, dtype=np.float64)
         if glass.shape != (len(self.objects) + 1,):
             raise ValueError(f"glass_row must be ({len(self.objects) + 1},), got {glass.shape}")
-        glass, seed = (glass.tolist() if python else glass), int(seed)
+        return self._engine_path(p0, v0, max_bounces, glass, int(seed), light, floats)
+
+    def _engine_path(self, p0, v0, max_bounces, glass, seed, light, floats):
+        """`_engine_one` for arguments known good: glass (M + 1,) contiguous float64,
+        seed an int."""
+        python = self.backend != "numba"
+        (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
+         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
         rows = max(max_bounces, 1)
-        points, dirs = np.empty((rows, 3)), np.empty((rows, 3))
-        hits, events = np.empty(rows, dtype=int), np.empty(rows, dtype=np.int8)
-        faces = np.empty(rows, dtype=int)
-        o, d = p0.tolist(), v0.tolist()
+        # The output rows, taken from the scene's spare ones if it has some (list.pop
+        # and append are atomic: no two threads get the same), else new.
+        spare = self._spare.get(rows)
+        try:
+            out = spare.pop()
+        except (AttributeError, IndexError):  # none kept for these rows, or all in use
+            out = _one_ray_rows(rows)
+        xyz, ints, events, *views = out
+        ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
         k = tracer.trace_one(p0.dtype == np.float32)(
-            o[0], o[1], o[2], d[0], d[1], d[2], geom, info, glass, seed, spawn, t_min,
-            extent, delta_f, gamma, max_bounces, points, dirs, hits, events, meshes, faces,
+            ox, oy, oz, dx, dy, dz, geom, info, glass.tolist() if python else glass, seed,
+            spawn, t_min, extent, delta_f, gamma, max_bounces, *views[:3], events, meshes,
+            views[3],
         )  # fmt: skip
-        return Path(
-            p0,
-            v0,
-            points[:k].astype(p0.dtype),
-            dirs[:k].astype(p0.dtype),
-            hits[:k],
-            tuple(EVENTS[e] for e in events[:k].tolist()),
-            faces[:k],
-            light,
-        )
+        # Copies of the first k rows: a Path holds its events alone, and the rows go
+        # back to the spares.
+        points, dirs = xyz[:k].astype(p0.dtype), xyz[rows : rows + k].astype(p0.dtype)
+        hits, faces = ints[:k].copy(), ints[rows : rows + k].copy()
+        names = _event_names(events.tobytes()[:k])
+        if spare is not None:
+            spare.append(out)
+        elif rows <= SPARE_ROWS:
+            self._spare[rows] = [out]
+        return Path(p0, v0, points, dirs, hits, names, faces, light)
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
 
@@ -860,12 +906,62 @@ class Scene:
         return {"normals": normals, "cos_i": cos_i, "cos_t": cos_t, "R": R, "power": power}
 
 
-def _ragged(out, kept, dtype):
-    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`."""
+def _ragged(out, kept, dtype, into=None):
+    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`:
+    a reshape where every ray kept all its rows, else `engine.ragged.gather`. With
+    `into` (five flat arrays), appended to them (`_grow`), which are then returned."""
     points, dirs, hits, events, count, faces = out
-    mask = np.arange(points.shape[1]) < kept[:, None]
-    return [points[mask].astype(dtype, copy=False), dirs[mask].astype(dtype, copy=False),
-            hits[mask], events[mask], count, faces[mask]]  # fmt: skip
+    tails = None if into is None else _grow(into, int(kept.sum()))
+    if np.all(kept == hits.shape[1]):
+        flat = [points.reshape(-1, 3).astype(dtype, copy=False),
+                dirs.reshape(-1, 3).astype(dtype, copy=False), hits.reshape(-1),
+                events.reshape(-1), faces.reshape(-1)]  # fmt: skip
+        if tails is not None:
+            for tail, x in zip(tails, flat):
+                tail[...] = x
+    else:
+        from .engine.ragged import gather
+
+        flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
+    flat = flat if into is None else into  # (the views of into's new rows go at return)
+    return [*flat[:4], count, flat[4]]
+
+
+@functools.lru_cache(maxsize=4096)
+def _event_names(codes):
+    """The events' names of one ray, from the bytes of its int8 codes (cached: a
+    few sequences of events recur across the rays of a scene)."""
+    return tuple(EVENTS[e] for e in codes)
+
+
+def _one_ray_rows(rows):
+    """Output rows for one ray (`engine.tracer.trace_one`): the points then the
+    directions (2 rows, 3), the hits then the faces (2 rows,), the events (rows,),
+    then the views passed: points, directions, hits, faces."""
+    xyz, ints = np.empty((2 * rows, 3)), np.empty(2 * rows, dtype=int)
+    views = xyz[:rows], xyz[rows:], ints[:rows], ints[rows:]
+    return xyz, ints, np.empty(rows, dtype=np.int8), *views
+
+
+def _grow(flat, rows):
+    """Grow each array of `flat` in place by `rows` rows; returns views of the new rows.
+
+    numpy's resize reallocates, which for a large array only maps more pages: no
+    copy of what it holds, no second copy alive. No view of the arrays may exist
+    then (refcheck=False skips numpy's check, which a list holding them would
+    fail): the views returned are a function's locals, gone when it returns."""
+    tails = []
+    for f in flat:
+        n = len(f)
+        f.resize((n + rows, *f.shape[1:]), refcheck=False)
+        tails.append(f[n:])
+    return tails
+
+
+def _append(flat, rows):
+    """Grow `flat` in place by `rows` (`_grow`)."""
+    (tail,) = _grow([flat], len(rows))
+    tail[...] = rows
 
 
 def _positions(start, counts):
@@ -914,12 +1010,19 @@ def _bounces(max_bounces):
 
 
 def _count(value, name):
+    if type(value) is int and value >= 0:  # the usual case, first
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise _validate.InputError(f"{name} must be an integer >= 0, got {value!r}")
     return int(value)
 
 
 def _one_ray(p0, v0, many):
+    """((p0, v0), floats): one ray checked, v0 unit; `floats` its six components
+    as Python floats when it came plain (`_validate.plain_ray`), else None."""
+    ray = _validate.plain_ray(p0, v0)
+    if ray is not None:
+        return ray
     p0 = _validate.vectors(p0, "p0")
     v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
     if p0.shape != (3,) or v0.shape != (3,):
@@ -928,7 +1031,7 @@ def _one_ray(p0, v0, many):
             f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
             f"use {many} for arrays of rays"
         )
-    return p0, v0
+    return (p0, v0), None
 
 
 def _wavelengths(wavelength, n):
@@ -950,6 +1053,8 @@ def _wavelengths(wavelength, n):
 
 def _seed(fresnel, seed):
     """The seed of sampled splitting as an int, -1 for fresnel="refract"; None draws one."""
+    if seed is None and fresnel == "refract":  # the usual case, first
+        return -1
     if fresnel not in FRESNEL:
         raise _validate.InputError(f"fresnel must be one of {FRESNEL}, got {fresnel!r}")
     if seed is not None and (
