@@ -671,7 +671,7 @@ class Scene:
         tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass.reshape(-1), stride, ids, seed, spawn, t_min, extent,
             delta_f, gamma, bounces, last, points.reshape(-1, 3), dirs.reshape(-1, 3),
-            hits.reshape(-1), events.reshape(-1), count, meshes, faces.reshape(-1),
+            hits.reshape(-1), events.reshape(-1), count, *meshes, faces.reshape(-1),
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 
@@ -699,12 +699,11 @@ class Scene:
             out = spare.pop()
         except (AttributeError, IndexError):  # none kept for these rows, or all in use
             out = _one_ray_rows(rows)
-        xyz, ints, events, *views = out
+        xyz, ints, events = out
         ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
         k = tracer.trace_one(p0.dtype == np.float32)(
             ox, oy, oz, dx, dy, dz, geom, info, glass.tolist() if python else glass, seed,
-            spawn, t_min, extent, delta_f, gamma, max_bounces, *views[:3], events, meshes,
-            views[3],
+            spawn, t_min, extent, delta_f, gamma, max_bounces, xyz, ints, events, *meshes,
         )  # fmt: skip
         # Copies of the first k rows: a Path holds its events alone, and the rows go
         # back to the spares.
@@ -936,11 +935,8 @@ def _event_names(codes):
 
 def _one_ray_rows(rows):
     """Output rows for one ray (`engine.tracer.trace_one`): the points then the
-    directions (2 rows, 3), the hits then the faces (2 rows,), the events (rows,),
-    then the views passed: points, directions, hits, faces."""
-    xyz, ints = np.empty((2 * rows, 3)), np.empty(2 * rows, dtype=int)
-    views = xyz[:rows], xyz[rows:], ints[:rows], ints[rows:]
-    return xyz, ints, np.empty(rows, dtype=np.int8), *views
+    directions (2 rows, 3), the hits then the faces (2 rows,), the events (rows,)."""
+    return np.empty((2 * rows, 3)), np.empty(2 * rows, dtype=int), np.empty(rows, dtype=np.int8)
 
 
 def _grow(flat, rows):

@@ -77,7 +77,8 @@ def pack(groups, dtype):
     A mesh is one row: geom holds its tree's root in the packed BVH and the
     offset of its faces in the packed per-face arrays. `meshes` is the packed
     BVH's arrays (`bvh.pack`), then each kept face's unit normal (F, 3) in
-    `dtype` and its number as given (F,), mesh after mesh (dummies for none)."""
+    `dtype` and its number as given (F,), mesh after mesh (dummies for none),
+    packed as (mesh_f, mesh_i, n_nodes, n_faces): see `mesh_views`."""
     rows, info, trees, normals, given = [], [], [], [], []
     faces = 0
     dt = np.dtype(dtype)
@@ -107,13 +108,33 @@ def pack(groups, dtype):
         geom[np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH, 0] = roots[
             mesh_rows.astype(np.int64)
         ]
-        arrays = (*tree.arrays(), np.concatenate(normals), np.concatenate(given))
+        lo, hi, nodes, q1, q2, q3, face = tree.arrays()
+        normals, given = np.concatenate(normals), np.concatenate(given)
     else:  # never read: the loop meets no mesh
-        z3, zi = np.zeros((1, 3)), np.zeros((1, 3), dtype=np.int64)
-        arrays = (z3, z3, zi, z3, z3, z3, np.zeros(1, dtype=np.int64), z3,
-                  np.zeros(1, dtype=np.int64))  # fmt: skip
-    arrays = tuple(np.ascontiguousarray(a) for a in arrays)
-    return geom.ravel(), np.array(info, dtype=np.int64).ravel(), arrays
+        lo = hi = q1 = q2 = q3 = normals = np.zeros((1, 3))
+        nodes, face, given = (
+            np.zeros((1, 3), np.int64),
+            np.zeros(1, np.int64),
+            np.zeros(1, np.int64),
+        )
+    # Two arrays for the nine (`mesh_views` cuts them apart): each array passed into
+    # compiled code costs a fixed time, which for one ray is much of the whole.
+    mesh_f = np.concatenate([lo, hi, q1, q2, q3, normals]).astype(np.float64)
+    mesh_i = np.concatenate([nodes.ravel(), face, given]).astype(np.int64)
+    meshes = (np.ascontiguousarray(mesh_f), mesh_i, len(lo), len(face))
+    return geom.ravel(), np.array(info, dtype=np.int64).ravel(), meshes
+
+
+@jit
+def mesh_views(mesh_f, mesh_i, n_nodes, n_faces):
+    """`pack`'s two mesh arrays cut into the BVH's, then the faces' normals and
+    numbers: (nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
+    normals, given), views."""
+    n, f = n_nodes, n_faces
+    q = 2 * n
+    return (mesh_f[:n], mesh_f[n:q], mesh_i[: 3 * n].reshape((n, 3)), mesh_f[q : q + f],
+            mesh_f[q + f : q + 2 * f], mesh_f[q + 2 * f : q + 3 * f], mesh_i[3 * n : 3 * n + f],
+            mesh_f[q + 3 * f : q + 4 * f], mesh_i[3 * n + f : 3 * n + 2 * f])  # fmt: skip
 
 
 @jit
@@ -322,70 +343,77 @@ BLOCK = 64
 
 @_parallel
 def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
-                gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh,
-                faces):  # fmt: skip
+                gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh_f,
+                mesh_i, n_nodes, n_faces, faces):  # fmt: skip
     """`trace_range` over every ray of o, d (N, 3), blocks of rays in parallel; the
-    arguments as there (`mesh` the packed BVH's nine arrays)."""
+    arguments as there, the meshes' arrays packed (`pack`)."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
     literally(f32)
+    m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
     n = len(o)
     for b in prange((n + BLOCK - 1) // BLOCK):
         trace_range(b * BLOCK, min(n, (b + 1) * BLOCK), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
-                    points, dirs, hits, events, count, mesh[0], mesh[1], mesh[2], mesh[3],
-                    mesh[4], mesh[5], mesh[6], mesh[7], mesh[8], faces)  # fmt: skip
+                    points, dirs, hits, events, count, m[0], m[1], m[2], m[3], m[4], m[5],
+                    m[6], m[7], m[8], faces)  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
 # with `literally` at each call from Python, it would cost milliseconds).
 @jit
 def _trace_rays64(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
-                  gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh,
-                  faces):  # fmt: skip
+                  gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
+                  mesh_i, n_nodes, n_faces, faces):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
-                gamma, max_bounces, keep_last, False, points, dirs, hits, events, count, mesh,
-                faces)  # fmt: skip
+                gamma, max_bounces, keep_last, False, points, dirs, hits, events, count,
+                mesh_f, mesh_i, n_nodes, n_faces, faces)  # fmt: skip
 
 
 @jit
 def _trace_rays32(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
-                  gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh,
-                  faces):  # fmt: skip
+                  gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
+                  mesh_i, n_nodes, n_faces, faces):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
-                gamma, max_bounces, keep_last, True, points, dirs, hits, events, count, mesh,
-                faces)  # fmt: skip
+                gamma, max_bounces, keep_last, True, points, dirs, hits, events, count,
+                mesh_f, mesh_i, n_nodes, n_faces, faces)  # fmt: skip
 
 
 @jit
 def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent, delta_f,
-               gamma, max_bounces, f32, points, dirs, hits, events, mesh, faces):  # fmt: skip
+               gamma, max_bounces, f32, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+               n_faces):  # fmt: skip
     literally(f32)
-    # One ray: number 0 in the draws, `glass` its row of indices.
+    # One ray: number 0 in the draws, `glass` its row of indices. Its outputs come
+    # in two arrays (the points then the directions, the hits then the faces).
+    rows = len(events)
     o, d = np.empty((1, 3)), np.empty((1, 3))
     o[0, 0], o[0, 1], o[0, 2] = ox, oy, oz
     d[0, 0], d[0, 1], d[0, 2] = dx, dy, dz
     ids, count = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
     trace_range(0, 1, o, d, geom, info, glass, 0, ids, seed, spawn, t_min, extent, delta_f,
-                gamma, max_bounces, False, f32, points, dirs, hits, events, count, mesh[0],
-                mesh[1], mesh[2], mesh[3], mesh[4], mesh[5], mesh[6], mesh[7], mesh[8],
-                faces)  # fmt: skip
+                gamma, max_bounces, False, f32, xyz[:rows], xyz[rows:], ints[:rows], events,
+                count, m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
+                ints[rows:])  # fmt: skip
     return count[0]
 
 
 @jit
 def _trace_one64(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                 delta_f, gamma, max_bounces, points, dirs, hits, events, mesh, faces):  # fmt: skip
+                 delta_f, gamma, max_bounces, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+                 n_faces):  # fmt: skip
     return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                      delta_f, gamma, max_bounces, False, points, dirs, hits, events, mesh,
-                      faces)  # fmt: skip
+                      delta_f, gamma, max_bounces, False, xyz, ints, events, mesh_f, mesh_i,
+                      n_nodes, n_faces)  # fmt: skip
 
 
 @jit
 def _trace_one32(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                 delta_f, gamma, max_bounces, points, dirs, hits, events, mesh, faces):  # fmt: skip
+                 delta_f, gamma, max_bounces, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+                 n_faces):  # fmt: skip
     return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                      delta_f, gamma, max_bounces, True, points, dirs, hits, events, mesh,
-                      faces)  # fmt: skip
+                      delta_f, gamma, max_bounces, True, xyz, ints, events, mesh_f, mesh_i,
+                      n_nodes, n_faces)  # fmt: skip
 
 
 def trace_rays(f32):
@@ -394,5 +422,7 @@ def trace_rays(f32):
 
 
 def trace_one(f32):
-    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64."""
+    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64:
+    its outputs xyz (2 rows, 3) (points, then directions), ints (2 rows,) (hits, then
+    faces) and events (rows,)."""
     return _trace_one32 if f32 else _trace_one64
