@@ -56,11 +56,16 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     v1 leaves into, each coordinate then rounded one float further away so that
     the rounding of the sum cannot undo the offset. Where it fails: at a
     concave seam (a corner reflector hit next to its edges), where p1 lies
-    within rounding of the neighbouring mirror and may be behind it; a kernel
-    whose error exceeds the bound (the textbook sphere far away).
+    within rounding of the neighbouring mirror and may be behind it; at a sharp
+    edge of a glass mesh, where the origin moved off the face hit may still lie
+    outside the neighbouring face, so that the ray enters again at once
+    (tests/test_glass_mesh.py shows it); a kernel whose error exceeds the bound
+    (the textbook sphere far away).
 "t_min" accepts only t > t_min (1e-9 by default) for every surface, as Ray
     Tracing in One Weekend does with its 0.001: simple, but the rounding of p1
-    grows with the coordinates, so a fixed t_min fails far from the origin.
+    grows with the coordinates, so a fixed t_min fails far from the origin. (A
+    mesh gives its nearest face beyond t_min: the face just left, met again
+    within t_min, hides nothing behind it.)
 """
 
 import functools
