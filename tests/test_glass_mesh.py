@@ -197,21 +197,17 @@ GLASS_SHAPES = {
 }
 
 
-@pytest.mark.parametrize("spawn", ["exclude", "t_min"])
-@pytest.mark.parametrize("shape", sorted(GLASS_SHAPES))
-def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape, spawn):
-    """Rays aimed at every edge and vertex, from outside (nearly towards the centre) and
-    from inside: each ray that enters leaves, the crossings alternating in and out,
-    under "exclude" and "t_min". ("offset" pushes the origin off the face hit by its
-    rounding error, which at a sharp edge can leave it outside the neighbouring
-    face: the ray then enters again at once. The scene's docstring says so.)"""
+def _leaks(shape, spawn):
+    """Rays aimed at every edge and vertex of the glass `shape`, from outside (nearly
+    towards the centre) and from inside, whose answer is unambiguous: (the leaks, a
+    ray's events for each, the rays kept {inside: count}, the rays tried per side)."""
     n = 1.5
     base = GLASS_SHAPES[shape]()
     mesh = Mesh(base.vertices @ _rotation(3).T + [0.3, -0.2, 0.1], base.faces, glass=n)
     aims, around = _aims(mesh)
     centre = mesh.vertices.mean(axis=0)
     scene = Scene([mesh], spawn=spawn)
-    kept = {False: 0, True: 0}
+    kept, bad = {False: 0, True: 0}, []
     for seed in range(3):
         r = np.random.default_rng(seed)
         for inside, p0 in (
@@ -221,21 +217,43 @@ def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape, spa
             v0 = (aims - p0) / np.linalg.norm(aims - p0, axis=1, keepdims=True)
             ok = np.array([_unambiguous(v, m, n, inside) for v, m in zip(v0, around)])
             paths = scene.trace_many(p0[ok], v0[ok], 50)
-            bad = [
-                i
+            bad += [
+                paths.path(i).events
                 for i in range(len(paths))
                 if not _crossings_alternate(
                     paths.path(i), v0[ok][i], mesh, inside, paths.count[i] < 50
                 )
             ]
-            assert not bad, f"{len(bad)} leaks of {len(paths)}, e.g. {paths.path(bad[0]).events}"
             kept[inside] += int(ok.sum())
+    return bad, kept, 3 * len(aims)
+
+
+@pytest.mark.parametrize("spawn", ["exclude", "t_min"])
+@pytest.mark.parametrize("shape", sorted(GLASS_SHAPES))
+def test_no_leaks_at_edges_and_vertices_of_a_glass_mesh(each_backend, shape, spawn):
+    """Each ray that enters leaves, the crossings alternating in and out, under
+    "exclude" and "t_min" (`_leaks`' rays at every edge and vertex)."""
+    bad, kept, tried = _leaks(shape, spawn)
+    assert not bad, f"{len(bad)} leaks, e.g. {bad[0]}"
     # The filter drops rays only at sharp edges (the prism's 60 and 90 degrees; inside,
     # the octahedron's total reflections at its edges and corners), where the light
     # from outside reaches every vertex and edge of the icosphere and octahedron.
-    tried = 3 * len(aims)
     assert kept[False] == tried if shape != "prism" else kept[False] > tried / 2
     assert kept[True] == tried if shape == "icosphere" else kept[True] > 0
+
+
+@pytest.mark.parametrize("shape", sorted(GLASS_SHAPES))
+def test_offset_spawn_leaks_at_sharp_edges_only(each_backend, shape):
+    """Where "offset" fails (the scene's docstring): pushed off the face hit by the
+    bound on its rounding, a ray refracted in at an edge may still lie outside the
+    neighbouring face when the two meet at a sharp angle (the prism's 60 and 90
+    degrees, the octahedron's 109), and enters again at once; at the icosphere's
+    obtuse edges the push is enough."""
+    bad, _, _ = _leaks(shape, "offset")
+    if shape == "icosphere":
+        assert not bad, f"{len(bad)} leaks, e.g. {bad[0]}"
+    else:
+        assert bad and all(events.count("refract") >= 2 for events in bad)
 
 
 @pytest.mark.parametrize("glass", [1.5, None])
