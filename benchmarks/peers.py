@@ -42,6 +42,14 @@ the rays and a warm-up call.
 `--out DIR` writes peers.json (every raw number) and peers.png (log-log cost
 growth, with matplotlib). `--quick`: fewer rays and rounds (well under a
 minute). The numbers belong here, never in a timed test.
+
+numpy's huge pages are off here (NUMPY_MADVISE_HUGEPAGE=0 unless set): where
+transparent huge pages are "madvise" with direct compaction, as on the
+machine these figures were taken on, a fault in a fresh 2 MiB page of a large
+numpy array stalled for up to 0.3 s at random, most with two threads faulting
+at once; that noise was larger than the differences measured. It applies to
+every implementation's numpy arrays (the rays, the float32 copies, lesson's
+answers); `NUMPY_MADVISE_HUGEPAGE=1 python benchmarks/peers.py` keeps them.
 """
 
 import argparse
@@ -57,7 +65,9 @@ import sys
 import time
 from importlib.resources import files
 
-import numpy as np
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")  # before numpy: see the docstring
+
+import numpy as np  # noqa: E402
 
 FAMILIES = ("lesson", "embree", "mitsuba", "python")
 MAX_BOUNCES = 100  # exercise 4 and 6's own limit
@@ -821,6 +831,7 @@ def machine():
         "cpus": os.cpu_count(),
         "platform": platform.platform(),
         "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "numpy_madvise_hugepage": os.environ["NUMPY_MADVISE_HUGEPAGE"],
     }
 
 
