@@ -310,6 +310,46 @@ def test_gather_is_the_boolean_index(dtype):
             gather(points, dirs, hits, events, faces, bad, dtype)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_gather_merges_two_passes_by_their_start_rows(compiled, monkeypatch):
+    """As `_engine_chunk` merges the first pass and the rays traced again: each pass's
+    rays gathered to their own rows of one answer (`start`), in ray order overall."""
+    from lesson.tracer.engine import ragged
+
+    if compiled and not ragged.COMPILED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(ragged, "COMPILED", compiled)
+    rng = np.random.default_rng(4)
+    n, again = 300, rng.random(300) < 0.3
+    passes = []
+    for rays, width in ((n, 4), (int(again.sum()), 9)):
+        points, dirs = rng.standard_normal((2, rays, width, 3))
+        ints = rng.integers(-1, 9, (2, rays, width))
+        events = rng.integers(0, 3, (rays, width)).astype(np.int8)
+        passes.append((points, dirs, ints[0], events, ints[1], rng.integers(0, width + 1, rays)))
+    first, second = passes
+    count = first[5].copy()
+    count[again] = second[5]
+    first_kept = np.where(again, 0, first[5])
+    total, start = int(count.sum()), np.cumsum(count) - count
+    out = [np.full((total, 3), np.nan), np.full((total, 3), np.nan), np.full(total, -7),
+           np.full(total, -7, np.int8), np.full(total, -7)]  # fmt: skip
+    ragged.gather(*first[:5], first_kept, np.float64, out, start)
+    ragged.gather(*second[:5], second[5], np.float64, out, start[again])
+    # The same, ray by ray.
+    expected = [[], [], [], [], []]
+    j = 0
+    for i in range(n):
+        src, k, rows = (second, j, second[5][j]) if again[i] else (first, i, first[5][i])
+        j += bool(again[i])
+        for field, x in zip(expected, src[:5]):
+            field.extend(x[k, :rows])
+    for got, want in zip(out, expected):
+        assert np.array_equal(got, np.array(want, dtype=got.dtype).reshape(got.shape))
+    with pytest.raises(ValueError, match="start"):
+        ragged.gather(*second[:5], second[5], np.float64, out, start[again] + total)
+
+
 def test_threads_tracing_one_scene_get_their_own_rows():
     from concurrent.futures import ThreadPoolExecutor
 

@@ -640,23 +640,21 @@ class Scene:
         if not again.any():
             return _ragged(first, first[4], dtype, into)
         rows = glass[again] if len(glass) > 1 else glass
-        # Each pass's padded rows are let go as soon as its ragged part is made.
-        count = first[4].copy()
-        done = (_ragged(first, np.where(again, 0, count), dtype), ~again)
-        del first
         second = self._engine_run(o[again], d[again], max_bounces, False, dtype, rows,
                                   ids[again], seed)  # fmt: skip
+        count = first[4].copy()
         count[again] = second[4]
-        parts = (done, (_ragged(second, second[4], dtype), again))
-        del second, done
-        start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        total, fields = int(count.sum()), [*parts[0][0][:4], parts[0][0][5]]
+        # Both passes gathered straight to each ray's own rows of the answer.
+        from .engine.ragged import gather
+
+        total, start = int(count.sum()), np.cumsum(count) - count
         flat = (_grow(into, total) if into is not None else
-                [np.empty((total, *x.shape[1:]), x.dtype) for x in fields])  # fmt: skip
-        for part, rays in parts:
-            at = _positions(start[rays], count[rays])
-            for f, x in zip(flat, [*part[:4], part[5]]):
-                f[at] = x
+                [np.empty((total, 3), dtype), np.empty((total, 3), dtype), np.empty(total, int),
+                 np.empty(total, np.int8), np.empty(total, int)])  # fmt: skip
+        first_kept = np.where(again, 0, first[4])
+        gather(*first[:4], first[5], first_kept, dtype, flat, start)
+        del first
+        gather(*second[:4], second[5], second[4], dtype, flat, start[again])
         flat = flat if into is None else into  # (the views of into's new rows go at return)
         return [*flat[:4], count, flat[4]]
 
@@ -963,12 +961,6 @@ def _append(flat, rows):
     """Grow `flat` in place by `rows` (`_grow`)."""
     (tail,) = _grow([flat], len(rows))
     tail[...] = rows
-
-
-def _positions(start, counts):
-    """The flat rows start[i], ..., start[i] + counts[i] - 1 of each i, concatenated."""
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    return np.repeat(start - first, counts) + np.arange(int(counts.sum()))
 
 
 def _backend(backend):

@@ -5,8 +5,8 @@
 ray, into flat arrays (E, ...), E = kept.sum(), the points and directions in
 the rays' dtype (float32 values held as float64 are copied exactly). It is
 what numpy's boolean indexing (or `np.compress`) of the padded arrays with the
-mask j < kept[i] gives, without the mask, several times faster; without numba
-it is that np.compress.
+mask j < kept[i] gives, without the mask, several times faster, and over
+numba's threads; without numba it is that np.compress.
 
 >>> points = np.arange(12.0).reshape(2, 2, 3)
 >>> ids = np.array([[10, 11], [20, 21]])
@@ -17,15 +17,17 @@ it is that np.compress.
 
 import numpy as np
 
-from .triangle import COMPILED, jit
+from .tracer import _parallel, prange
+from .triangle import COMPILED
 
 
-@jit
-def _gather(points, dirs, hits, events, faces, kept, flat_points, flat_dirs, flat_hits,
+@_parallel
+def _gather(points, dirs, hits, events, faces, kept, start, flat_points, flat_dirs, flat_hits,
             flat_events, flat_faces):  # fmt: skip
-    """Rows j < kept[i] of each ray i of the padded arrays, in order, to the flat ones."""
-    at = 0
-    for i in range(len(kept)):
+    """Rows j < kept[i] of each ray i of the padded arrays to the flat ones from row
+    start[i]: the rays in parallel, each to its own rows."""
+    for i in prange(len(kept)):
+        at = start[i]
         for j in range(kept[i]):
             for c in range(3):
                 flat_points[at, c] = points[i, j, c]
@@ -34,14 +36,27 @@ def _gather(points, dirs, hits, events, faces, kept, flat_points, flat_dirs, fla
             at += 1
 
 
-def gather(points, dirs, hits, events, faces, kept, dtype, out=None):
+def gather(points, dirs, hits, events, faces, kept, dtype, out=None, start=None):
     """[points, directions (E, 3) in `dtype`, hits, events, faces (E,)]: the first
     kept[i] rows of each ray i of the padded (N, W, ...) arrays (see the module),
-    written to `out` (five such arrays) if given, else to new ones."""
+    written to `out` (five such arrays) if given, else to new ones; with `start`
+    (N,), ray i's to rows start[i] onwards of `out` (two passes' rays merged)."""
     n, width = hits.shape
     if kept.shape != (n,) or (n and not 0 <= kept.min() <= kept.max() <= width):
         # The compiled loop does not check bounds: a wrong count would read past them.
         raise ValueError(f"kept must be ({n},) counts from 0 to {width}, got {kept!r}")
+    if start is not None:
+        start = np.ascontiguousarray(start, dtype=np.int64)
+        rows = min(len(f) for f in out)
+        if start.shape != (n,) or (n and not (start.min() >= 0 and (start + kept).max() <= rows)):
+            raise ValueError(f"start must be ({n},) rows within out's {rows}, got {start!r}")
+        if not COMPILED:
+            at = np.repeat(start - (np.cumsum(kept) - kept), kept) + np.arange(int(kept.sum()))
+            for f, x in zip(out, gather(points, dirs, hits, events, faces, kept, dtype)):
+                f[at] = x
+            return out
+        _gather(points, dirs, hits, events, faces, kept.astype(np.int64), start, *out)
+        return out
     if not COMPILED:  # as plain Python the loop would be slow: numpy's way
         mask = (np.arange(width) < kept[:, None]).reshape(-1)
         flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1),
@@ -60,5 +75,7 @@ def gather(points, dirs, hits, events, faces, kept, dtype, out=None):
                np.empty(total, faces.dtype)]  # fmt: skip
     if [len(f) for f in out] != [total] * 5 or out[0].dtype != dtype:
         raise ValueError(f"out must be five arrays of {total} rows, got {out!r}")
-    _gather(points, dirs, hits, events, faces, np.ascontiguousarray(kept, dtype=np.int64), *out)
+    kept = np.ascontiguousarray(kept, dtype=np.int64)
+    start = np.cumsum(kept) - kept
+    _gather(points, dirs, hits, events, faces, kept, start, *out)
     return out

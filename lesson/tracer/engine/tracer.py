@@ -337,7 +337,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
 
 
 # Rays per call of trace_range in the parallel loop: enough that the call costs
-# nothing per ray, few enough that the threads share the rays evenly.
+# nothing per ray, few enough that the threads share the rays evenly; fewer for
+# few rays (the long paths traced again are few, and each may take 100 bounces).
 BLOCK = 64
 
 
@@ -351,8 +352,9 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
     literally(f32)
     m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
     n = len(o)
-    for b in prange((n + BLOCK - 1) // BLOCK):
-        trace_range(b * BLOCK, min(n, (b + 1) * BLOCK), o, d, geom, info, glass, stride, ids,
+    block = max(1, min(BLOCK, n // (4 * BLOCK)))
+    for b in prange((n + block - 1) // block):
+        trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
                     points, dirs, hits, events, count, m[0], m[1], m[2], m[3], m[4], m[5],
                     m[6], m[7], m[8], faces)  # fmt: skip
