@@ -225,8 +225,14 @@ def test_keyboard_interrupt_from_a_signal_during_a_sleep():
         signal.raise_signal(signal.SIGINT)  # the stop button
         time.sleep(10)
 
-    with pytest.raises(KeyboardInterrupt, match="case 1 of 5"):
-        checks.check_reflect(sleepy)
+    # Python's own SIGINT handler, as a notebook's kernel has it (a CI job started
+    # in the background, `cmd &` in a script, inherits SIGINT ignored).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt, match="case 1 of 5"):
+            checks.check_reflect(sleepy)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert_usable_afterwards()
 
 

@@ -577,11 +577,14 @@ def test_ctrl_c_is_one_line_and_status_130(tmp_path):
         "sys.stderr.write('ready\\n'); sys.stderr.flush()\n"
         f"raise SystemExit(lesson.cli.main(['trace', {str(path)!r}]))\n"
     )
-    # The numpy backend: a signal waits for compiled code to return.
+    # The numpy backend: a signal waits for compiled code to return. SIGINT as a
+    # terminal has it: a CI job started in the background (`cmd &` in a script)
+    # inherits it ignored, and Python then leaves it so.
     env = {**ENV, "LESSON_BACKEND": "numpy"}
     proc = subprocess.Popen(
-        [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
+        [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     assert proc.stderr.readline() == b"ready\n"
     time.sleep(0.7)  # well inside the trace (over a minute at the limit)
     proc.send_signal(signal.SIGINT)
