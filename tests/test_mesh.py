@@ -458,9 +458,7 @@ def test_packed_bvhs_answer_as_each_alone():
     for j, m in enumerate(meshes):
         t, k = m._nearest(o, d, "watertight")
         for i in range(0, 300, 7):
-            ti, ki = bvh.bvh_nearest(
-                *packed.arrays(), 2, *o[i], *d[i], np.inf, -1, bvh.new_stack(), False, roots[j]
-            )
+            ti, ki = bvh.bvh_nearest(*packed.arrays(), 2, *o[i], *d[i], np.inf, -1, False, roots[j])
             assert (ti, ki) == (t[i], k[i])
 
 

@@ -1,8 +1,8 @@
 """A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
 
     bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, stack, f32=False,
-                root=0, ..., t_min=0.0) -> (t, face)
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False,
+                root=0, ..., t_min=0.0, stack=None) -> (t, face)
 
 The nearest hit t_min < t < t_max of the ray o + t d among the triangles of the
 tree whose root node is `root`, and its face; (inf, -1) for none. `skip_face`
@@ -240,9 +240,9 @@ def new_stack():
 
 @jit_inline
 def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, stack, f32=False, root=0,
+                method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False, root=0,
                 delta=-1.0, normals=_NO_NORMALS, offset=0, px=0.0, py=0.0, pz=0.0,
-                side=0.0, t_min=0.0):  # fmt: skip
+                side=0.0, t_min=0.0, stack=None):  # fmt: skip
     """(t, face) of the ray's nearest hit with t_min < t < t_max, (inf, -1) for none.
 
     With delta >= 0, for a ray that has just left face `skip_face` of this mesh at
@@ -253,8 +253,10 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     a ray refracted in on an edge of a glass mesh), and tested if not (a mirror's
     corner seen from inside reflects the ray off the neighbour next).
     `normals[offset + face]` are the faces' unit normals. `stack` is room for the
-    traversal (`new_stack()`, made once by the caller: an allocation per call would
-    cost as much as the triangles)."""
+    traversal (`new_stack()`), best made once by a caller that searches for many
+    rays: an allocation per call costs as much as the triangles."""
+    if stack is None:
+        stack = new_stack()
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
     ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
     widen = WIDEN32 if f32 else WIDEN
@@ -328,8 +330,8 @@ def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_fac
         t[i], face[i] = bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
                                     tri_face, method_id, float(o[i, 0]), float(o[i, 1]),
                                     float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
-                                    float(d[i, 2]), t_max[i], skip[i], stack, f32, 0,
-                                    -1.0, _NO_NORMALS, 0, 0.0, 0.0, 0.0, 0.0, t_min)  # fmt: skip
+                                    float(d[i, 2]), t_max[i], skip[i], f32, 0, -1.0,
+                                    _NO_NORMALS, 0, 0.0, 0.0, 0.0, 0.0, t_min, stack)  # fmt: skip
     return t, face
 
 

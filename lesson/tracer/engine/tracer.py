@@ -236,8 +236,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
                     t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
                                             tri_face, method, ox, oy, oz, dx, dy, dz, best, skip,
-                                            stack, f32, int(geom[g]), dlt, normals, off, p1x, p1y,
-                                            p1z, side, t_min)  # fmt: skip
+                                            f32, int(geom[g]), dlt, normals, off, p1x, p1y, p1z,
+                                            side, t_min, stack)  # fmt: skip
                     if t < best:
                         best, row, face = t, j, f
                     continue
