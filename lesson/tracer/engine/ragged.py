@@ -45,19 +45,7 @@ def gather(points, dirs, hits, events, faces, kept, dtype, out=None, start=None)
     if kept.shape != (n,) or (n and not 0 <= kept.min() <= kept.max() <= width):
         # The compiled loop does not check bounds: a wrong count would read past them.
         raise ValueError(f"kept must be ({n},) counts from 0 to {width}, got {kept!r}")
-    if start is not None:
-        start = np.ascontiguousarray(start, dtype=np.int64)
-        rows = min(len(f) for f in out)
-        if start.shape != (n,) or (n and not (start.min() >= 0 and (start + kept).max() <= rows)):
-            raise ValueError(f"start must be ({n},) rows within out's {rows}, got {start!r}")
-        if not COMPILED:
-            at = np.repeat(start - (np.cumsum(kept) - kept), kept) + np.arange(int(kept.sum()))
-            for f, x in zip(out, gather(points, dirs, hits, events, faces, kept, dtype)):
-                f[at] = x
-            return out
-        _gather(points, dirs, hits, events, faces, kept.astype(np.int64), start, *out)
-        return out
-    if not COMPILED:  # as plain Python the loop would be slow: numpy's way
+    if start is None and not COMPILED:  # as plain Python the loop would be slow: numpy's way
         mask = (np.arange(width) < kept[:, None]).reshape(-1)
         flat = [points.reshape(-1, 3), dirs.reshape(-1, 3), hits.reshape(-1),
                 events.reshape(-1), faces.reshape(-1)]  # fmt: skip
@@ -68,14 +56,25 @@ def gather(points, dirs, hits, events, faces, kept, dtype, out=None, start=None)
         for f, x in zip(out, flat):
             f[...] = x
         return out
-    total = int(kept.sum())
-    if out is None:
-        out = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
-               np.empty(total, hits.dtype), np.empty(total, events.dtype),
-               np.empty(total, faces.dtype)]  # fmt: skip
-    if [len(f) for f in out] != [total] * 5 or out[0].dtype != dtype:
-        raise ValueError(f"out must be five arrays of {total} rows, got {out!r}")
     kept = np.ascontiguousarray(kept, dtype=np.int64)
-    start = np.cumsum(kept) - kept
+    if start is None:  # one pass: the rays' rows one after another
+        total = int(kept.sum())
+        if out is None:
+            out = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
+                   np.empty(total, hits.dtype), np.empty(total, events.dtype),
+                   np.empty(total, faces.dtype)]  # fmt: skip
+        if [len(f) for f in out] != [total] * 5 or out[0].dtype != dtype:
+            raise ValueError(f"out must be five arrays of {total} rows, got {out!r}")
+        start = np.cumsum(kept) - kept
+    else:
+        start = np.ascontiguousarray(start, dtype=np.int64)
+        rows = min(len(f) for f in out)
+        if start.shape != (n,) or (n and not (start.min() >= 0 and (start + kept).max() <= rows)):
+            raise ValueError(f"start must be ({n},) rows within out's {rows}, got {start!r}")
+        if not COMPILED:
+            at = np.repeat(start - (np.cumsum(kept) - kept), kept) + np.arange(int(kept.sum()))
+            for f, x in zip(out, gather(points, dirs, hits, events, faces, kept, dtype)):
+                f[at] = x
+            return out
     _gather(points, dirs, hits, events, faces, kept, start, *out)
     return out
