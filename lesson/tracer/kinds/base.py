@@ -19,9 +19,10 @@ stacked, roots, surface, again
     for a scene group (`stack(objects)`), `roots(o, d, arrays, method)` every
     root t (ascending, +inf for none) of rays (N, 1, 3) at the group's M
     objects, `first_root(..., t_min)` the first of them beyond t_min (a mesh
-    answers it itself: its roots are one per face), `surface(o, d, t, arrays, j, method)` the hit point and unit
-    outward normal, `again(...)` the far t at which a ray that has just left
-    the surface meets it again (+inf: never, as for a flat surface).
+    answers it itself: its roots are one per face), `surface(o, d, t, arrays,
+    j, method)` the hit point and unit outward normal, `again(...)` the far t
+    at which a ray that has just left the surface meets it again (+inf: never,
+    as for a flat surface).
 case_t, case_surface, case_kernel, exact_case, exact_step, exact_normal
     the numerics: the kernel on one stiff case of `lesson.numerics.catalogue`
     (its inputs named as in the case), the time of it, and the exact twin in
