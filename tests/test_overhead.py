@@ -350,6 +350,26 @@ def test_gather_merges_two_passes_by_their_start_rows(compiled, monkeypatch):
         ragged.gather(*second[:5], second[5], np.float64, out, start[again] + total)
 
 
+@pytest.mark.parametrize("max_bounces, keep", [(1, "all"), (12, "all"), (12, "last")])
+def test_answers_keep_nothing_of_the_engines_scratch_rows(max_bounces, keep):
+    """The engine's padded output goes to scratch rows reused by the next call: an
+    answer must be its own, even where every ray kept all its rows (one pass, one chunk)."""
+    scene = Scene([Sphere([0, 0, 0], 1, glass=1.5)], backend="auto")
+    n = 300
+    o = np.column_stack([np.linspace(-0.5, 0.5, n), np.zeros(n), np.full(n, -5.0)])
+    d = np.tile([0.0, 0.0, 1.0], (n, 1))
+    first = scene.trace_many(o, d, max_bounces, keep=keep)
+    saved = [x.copy() for x in (first.flat_points, first.flat_directions, first.flat_hits,
+                                first.flat_events, first.flat_faces, first.count)]  # fmt: skip
+    o[:, 2], d[:, :] = 5.0, [0.0, 0.6, -0.8]  # other rays, other events
+    second = scene.trace_many(o, d, max_bounces, keep=keep)
+    assert not np.array_equal(second.flat_points, saved[0])
+    for was, now in zip(saved, (first.flat_points, first.flat_directions, first.flat_hits,
+                                first.flat_events, first.flat_faces, first.count)):  # fmt: skip
+        assert np.array_equal(was, now)
+        assert not any(np.shares_memory(now, x) for s in scene_module._SCRATCH for x in s)
+
+
 def test_threads_tracing_one_scene_get_their_own_rows():
     from concurrent.futures import ThreadPoolExecutor
 

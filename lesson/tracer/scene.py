@@ -632,10 +632,19 @@ class Scene:
         if glass.shape[1] != len(self.objects) + 1:
             raise ValueError(f"glass must have {len(self.objects) + 1} columns, got {glass.shape}")
         seed = int(seed)
+        scratch = _scratch_take()
+        try:
+            return self._engine_passes(o, d, max_bounces, last, dtype, glass, ids, seed, into,
+                                       scratch)  # fmt: skip
+        finally:
+            _scratch_give(scratch)
+
+    def _engine_passes(self, o, d, max_bounces, last, dtype, glass, ids, seed, into, scratch):
+        """`_engine_chunk` for checked arguments, its first pass written to `scratch`."""
         if last or max_bounces <= ENGINE_SLOTS:
-            out = self._engine_run(o, d, max_bounces, last, dtype, glass, ids, seed)
+            out = self._engine_run(o, d, max_bounces, last, dtype, glass, ids, seed, scratch)
             return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype, into)
-        first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype, glass, ids, seed)
+        first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype, glass, ids, seed, scratch)
         again = first[4] == ENGINE_SLOTS
         if not again.any():
             return _ragged(first, first[4], dtype, into)
@@ -658,19 +667,26 @@ class Scene:
         flat = flat if into is None else into  # (the views of into's new rows go at return)
         return [*flat[:4], count, flat[4]]
 
-    def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed):
+    def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed, scratch=None):
         """The engine's padded output for rays o, d (float64 holding `dtype`; glass,
         ids and seed as `_engine_chunk` checked them): [points (n, w, 3),
         directions, hits (n, w), events, count (n,), faces (n, w)], w = 1 if last
-        else bounces."""
+        else bounces; written into `scratch` (`_scratch_take`) if given and large
+        enough, else into new arrays."""
         (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
          meshes) = self._engine_args(dtype)  # fmt: skip
         stride = glass.shape[1] if len(glass) > 1 else 0
         n, width = len(o), 1 if last else bounces
-        points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
-        hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
-        count = np.empty(n, dtype=int)
-        faces = np.empty((n, width), dtype=int)
+        if scratch is not None and n * width <= len(scratch[0]):
+            points, dirs, hits, events, faces = (
+                x[: n * width].reshape(n, width, *x.shape[1:]) for x in scratch[:5]
+            )
+            count = scratch[5][:n]
+        else:
+            points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
+            hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
+            count = np.empty(n, dtype=int)
+            faces = np.empty((n, width), dtype=int)
         tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass.reshape(-1), stride, ids, seed, spawn, t_min, extent,
             delta_f, gamma, bounces, last, points.reshape(-1, 3), dirs.reshape(-1, 3),
@@ -909,24 +925,47 @@ class Scene:
 
 
 def _ragged(out, kept, dtype, into=None):
-    """The first kept[i] events of each ray of the engine's padded `out`, flat, in `dtype`:
-    a reshape where every ray kept all its rows, else `engine.ragged.gather`. With
-    `into` (five flat arrays), appended to them (`_grow`), which are then returned."""
+    """The first kept[i] events of each ray of the engine's padded `out` (scratch: none
+    of it is returned), flat, in `dtype` (`engine.ragged.gather`), and a copy of its
+    count. With `into` (five flat arrays), appended to them (`_grow`), which are then
+    returned."""
+    from .engine.ragged import gather
+
     points, dirs, hits, events, count, faces = out
     tails = None if into is None else _grow(into, int(kept.sum()))
-    if np.all(kept == hits.shape[1]):
-        flat = [points.reshape(-1, 3).astype(dtype, copy=False),
-                dirs.reshape(-1, 3).astype(dtype, copy=False), hits.reshape(-1),
-                events.reshape(-1), faces.reshape(-1)]  # fmt: skip
-        if tails is not None:
-            for tail, x in zip(tails, flat):
-                tail[...] = x
-    else:
-        from .engine.ragged import gather
-
-        flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
+    flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
     flat = flat if into is None else into  # (the views of into's new rows go at return)
-    return [*flat[:4], count, flat[4]]
+    return [*flat[:4], count.copy(), flat[4]]
+
+
+# The engine's padded output goes to scratch rows kept for reuse, chunk after chunk
+# and call after call: fresh memory costs a page fault per 4 KiB page first written
+# (2.3 us each measured on the course's machine: 35 ns per event slot of 73 bytes),
+# and the allocator hands large arrays back to the system when they are freed. A
+# set is 19 MB; two are kept, one per thread tracing at once (list.pop and append
+# are atomic: no two calls get the same set).
+_SCRATCH = []
+SCRATCH_SETS = 2
+
+
+def _scratch_take():
+    """A set of CHUNK_SLOTS rows for `Scene._engine_run`: points, directions (rows, 3)
+    float64, hits, events (int8), faces, count (rows,)."""
+    try:
+        scratch = _SCRATCH.pop()
+        if len(scratch[0]) >= CHUNK_SLOTS:
+            return scratch
+    except IndexError:
+        pass
+    rows = CHUNK_SLOTS
+    return (np.empty((rows, 3)), np.empty((rows, 3)), np.empty(rows, dtype=int),
+            np.empty(rows, dtype=np.int8), np.empty(rows, dtype=int),
+            np.empty(rows, dtype=int))  # fmt: skip
+
+
+def _scratch_give(scratch):
+    if len(_SCRATCH) < SCRATCH_SETS:
+        _SCRATCH.append(scratch)
 
 
 @functools.lru_cache(maxsize=4096)
