@@ -8,6 +8,8 @@ them on the stiff catalogue and on random scenes):
     sphere_roots     `lesson.sphere.sphere_roots`      textbook, stable, robust
     sphere_first     its first root beyond t_min, after a quick look for none
     sphere_surface   `lesson.sphere.sphere_surface`    the hit point and p1 - center
+                     (both from `sphere_frame`, which the tracer keeps from the roots
+                     of the sphere hit for its hit point: worked out once)
     plane_t          `lesson.plane.plane_t`            textbook, difference
     reflect          `lesson.reflection.reflect_unit`
     snell            `lesson.refraction.snell`         vector (with its grazing form)
@@ -91,7 +93,8 @@ def _frame(px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
 
 @jit
 def _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32):
-    """m = f . v / a, l = f - m v and `lesson.sphere._chord2` (r^2 - l.l scaled, k)."""
+    """m = f . v / a, l = f - m v and `lesson.sphere._chord2` (r^2 - l.l scaled by
+    2**-2k): (m, chord2, k, lx, ly, lz), l itself not scaled."""
     m = _r(_dot(fx, fy, fz, vx, vy, vz, f32) / a, f32)
     lx, ly, lz = (
         _r(fx - _r(m * vx, f32), f32),
@@ -99,23 +102,36 @@ def _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32):
         _r(fz - _r(m * vz, f32), f32),
     )
     k = _exp(max(_max3(lx, ly, lz), r)) - _top2(f32)
-    lx, ly, lz, r = _sc(lx, k, f32), _sc(ly, k, f32), _sc(lz, k, f32), _sc(r, k, f32)
-    chord2 = _r(_r(r * r, f32) - _dot(lx, ly, lz, lx, ly, lz, f32), f32)
-    return m, chord2, k
+    sx, sy, sz, sr = _sc(lx, k, f32), _sc(ly, k, f32), _sc(lz, k, f32), _sc(r, k, f32)
+    chord2 = _r(_r(sr * sr, f32) - _dot(sx, sy, sz, sx, sy, sz, f32), f32)
+    return m, chord2, k, lx, ly, lz
 
 
 @jit
-def sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
-    """(t1, t2), t1 <= t2, of the ray p + t v at the sphere (center c, radius r); +inf for none."""
-    fx, fy, fz, vx, vy, vz, r, _, e = _frame(px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+def sphere_frame(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
+    """What the roots of the ray p + t v at the sphere (center c, radius r) and its
+    hit point share, worked out once: (fx, fy, fz, vx, vy, vz, r, e, et, a, m,
+    chord2, k, lx, ly, lz), f = p - c and r scaled by 2**-e, v by 2**-(e - et),
+    a = v . v; for the robust method `_perpendicular`'s m, chord2, k and l
+    (zeros for the others). `sphere_roots_in` and `sphere_surface_in` read it."""
+    fx, fy, fz, vx, vy, vz, r, e, et = _frame(px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
     a = _dot(vx, vy, vz, vx, vy, vz, f32)
+    if method == S_ROBUST:
+        m, chord2, k, lx, ly, lz = _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32)
+    else:
+        m, chord2, k, lx, ly, lz = 0.0, 0.0, 0, 0.0, 0.0, 0.0
+    return fx, fy, fz, vx, vy, vz, r, e, et, a, m, chord2, k, lx, ly, lz
+
+
+@jit
+def sphere_roots_in(method, frame, f32):
+    """`sphere_roots` from the ray's `sphere_frame`."""
+    fx, fy, fz, vx, vy, vz, r, _, e, a, _, chord2, k, _, _, _ = frame
     b = _r(2 * _dot(vx, vy, vz, fx, fy, fz, f32), f32)
     c0 = _r(_dot(fx, fy, fz, fx, fy, fz, f32) - _r(r * r, f32), f32)
-    k = 0
     if method == S_ROBUST:
-        _, chord2, k = _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32)
         disc = _r(_r(4 * a, f32) * chord2, f32)
-    else:
+    else:  # (k is 0)
         disc = _r(_r(b * b, f32) - _r(_r(4 * a, f32) * c0, f32), f32)
     if not disc > 0:
         return INF, INF
@@ -129,6 +145,17 @@ def sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
         r1, r2 = _r(q / a, f32), _r(_div(c0, q), f32)
         t1, t2 = min(r1, r2), max(r1, r2)
     return _unscale(t1, e, f32), _unscale(t2, e, f32)
+
+
+@jit
+def sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32):
+    """(t1, t2), t1 <= t2, of the ray p + t v at the sphere (center c, radius r); +inf for none."""
+    frame = sphere_frame(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+    return sphere_roots_in(method, frame, f32)
+
+
+# A `sphere_frame` never read (its types those of a real one).
+NO_FRAME = (0.0,) * 7 + (0, 0) + (0.0,) * 3 + (0,) + (0.0,) * 3
 
 
 # `_nothing_ahead`: from vectors within the range below, the robust test's chord^2
@@ -163,34 +190,30 @@ def _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
 
 @jit
 def sphere_first(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, t_min, f32):
-    """The first root t > t_min (>= 0) of the ray p + t v at the sphere, +inf for none:
-    `sphere_roots`, after a look (robust, float64) at whether it can have one."""
+    """(t, frame): the first root t > t_min (>= 0) of the ray p + t v at the sphere,
+    +inf for none, after a look (robust, float64) at whether it can have one; and
+    the ray's `sphere_frame`, for `sphere_surface_in` (NO_FRAME if the look said none)."""
     if method == S_ROBUST and not f32 and _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
-        return INF
-    t1, t2 = sphere_roots(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+        return INF, NO_FRAME
+    frame = sphere_frame(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+    t1, t2 = sphere_roots_in(method, frame, f32)
     if t1 > t_min:
-        return t1
-    return t2 if t2 > t_min else INF
+        return t1, frame
+    return (t2 if t2 > t_min else INF), frame
 
 
 @jit
-def sphere_surface(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, r, f32):
-    """(p1, p1 - center) for the root t, as six floats: `lesson.sphere.sphere_surface`."""
+def sphere_surface_in(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, frame, f32):
+    """`sphere_surface` for the root t, from the ray's `sphere_frame` (robust; the
+    other methods do not read it)."""
     if method != S_ROBUST:
         x = _r(px + _r(t * vx, f32), f32)
         y = _r(py + _r(t * vy, f32), f32)
         z = _r(pz + _r(t * vz, f32), f32)
         return x, y, z, _r(x - cx, f32), _r(y - cy, f32), _r(z - cz, f32)
     # `lesson.sphere.sphere_offset`: l -+ h v from the centre, in the scaled frame.
-    fx, fy, fz, vx, vy, vz, r, e, et = _frame(px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+    fx, fy, fz, vx, vy, vz, r, e, et, a, m, chord2, k, lx, ly, lz = frame
     t = _sc(t, et, f32)
-    a = _dot(vx, vy, vz, vx, vy, vz, f32)
-    m, chord2, k = _perpendicular(fx, fy, fz, vx, vy, vz, r, a, f32)
-    lx, ly, lz = (
-        _r(fx - _r(m * vx, f32), f32),
-        _r(fy - _r(m * vy, f32), f32),
-        _r(fz - _r(m * vz, f32), f32),
-    )
     h = _unscale(_r(math.sqrt(_r(max(chord2, 0.0) / a, f32)), f32), k, f32)
     d_near = abs(_r(t - _r(-m - h, f32), f32))
     d_far = abs(_r(t - _r(-m + h, f32), f32))
@@ -202,6 +225,15 @@ def sphere_surface(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, r, f32):
     y = _unscale(_r(ly + _r(s * vy, f32), f32), e, f32)
     z = _unscale(_r(lz + _r(s * vz, f32), f32), e, f32)
     return _r(cx + x, f32), _r(cy + y, f32), _r(cz + z, f32), x, y, z
+
+
+@jit
+def sphere_surface(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, r, f32):
+    """(p1, p1 - center) for the root t, as six floats: `lesson.sphere.sphere_surface`."""
+    frame = NO_FRAME
+    if method == S_ROBUST:
+        frame = sphere_frame(method, px, py, pz, vx, vy, vz, cx, cy, cz, r, f32)
+    return sphere_surface_in(method, px, py, pz, vx, vy, vz, t, cx, cy, cz, frame, f32)
 
 
 @jit

@@ -143,19 +143,6 @@ def _ahead(t, t_min):
 
 
 @jit
-def _root(kind, method, a0, a1, a2, a3, a4, a5, ox, oy, oz, dx, dy, dz, t_min, f32):
-    """The first root t > t_min of the ray o + t d at the object of parameters a0...,
-    +inf for none. (Scalars only: an array passed here would be reference-counted
-    at every call, from every thread.)"""
-    if kind == SPHERE:
-        return k.sphere_first(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, t_min, f32)
-    if kind == PLANE:
-        t = k.plane_t(method, ox, oy, oz, dx, dy, dz, a0, a1, a2, a3, a4, a5, f32)
-        return _ahead(t, t_min)
-    return INF  # a triangle or a mesh is met by trace_range itself (the ray's frame, the BVH)
-
-
-@jit
 def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
            extent, delta_f, gamma, f32):  # fmt: skip
     """`Scene._spawn` for one ray: the origin of the next segment."""
@@ -213,7 +200,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         n_events = 0
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
-            best, row, face = INF, -1, -1
+            best, row, face, best_frame = INF, -1, -1, k.NO_FRAME
             if triangles:
                 ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
             else:  # never read
@@ -241,12 +228,17 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                     if t < best:
                         best, row, face = t, j, f
                     continue
+                frame = k.NO_FRAME
                 if exclude and obj == last:
                     # Met again only where its kind says: a sphere left inwards at its far root.
                     t = INF
                     if kind == SPHERE and inward:
-                        t = k.sphere_roots(method, p1x, p1y, p1z, dx, dy, dz, geom[g], geom[g + 1],
-                                           geom[g + 2], geom[g + 3], f32)[1]  # fmt: skip
+                        frame = k.sphere_frame(method, p1x, p1y, p1z, dx, dy, dz, geom[g],
+                                               geom[g + 1], geom[g + 2], geom[g + 3], f32)  # fmt: skip
+                        t = k.sphere_roots_in(method, frame, f32)[1]
+                elif kind == SPHERE:
+                    t, frame = k.sphere_first(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
+                                              geom[g + 2], geom[g + 3], t_min, f32)  # fmt: skip
                 elif kind == TRIANGLE:
                     t = framed_tuv(
                         method,
@@ -274,11 +266,13 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         f32,
                     )[0]
                     t = _ahead(t, t_min)
-                else:
-                    t = _root(kind, method, geom[g], geom[g + 1], geom[g + 2], geom[g + 3],
-                              geom[g + 4], geom[g + 5], ox, oy, oz, dx, dy, dz, t_min, f32)  # fmt: skip
+                else:  # a plane
+                    t = k.plane_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
+                                  geom[g + 2], geom[g + 3], geom[g + 4], geom[g + 5], f32)  # fmt: skip
+                    t = _ahead(t, t_min)
                 if t < best:
-                    best, row = t, j
+                    # A sphere's frame is kept for its hit point: worked out once.
+                    best, row, best_frame = t, j, frame
             if row < 0:
                 break
             kind, method, obj = info[3 * row], info[3 * row + 1], info[3 * row + 2]
@@ -287,9 +281,9 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 ox, oy, oz = p1x, p1y, p1z
             # Hit point and outward normal.
             if kind == SPHERE:
-                px, py, pz, rx, ry, rz = k.sphere_surface(method, ox, oy, oz, dx, dy, dz, best,
-                                                          geom[g], geom[g + 1], geom[g + 2],
-                                                          geom[g + 3], f32)  # fmt: skip
+                px, py, pz, rx, ry, rz = k.sphere_surface_in(method, ox, oy, oz, dx, dy, dz, best,
+                                                             geom[g], geom[g + 1], geom[g + 2],
+                                                             best_frame, f32)  # fmt: skip
                 mx, my, mz = k.unit(rx, ry, rz, f32)
             else:
                 px = _r(ox + _r(best * dx, f32), f32)
