@@ -37,6 +37,7 @@ def assert_same(a, b, ulps=ULPS):
     assert np.array_equal(a.kept, b.kept)
     assert np.array_equal(a.flat_hits, b.flat_hits)
     assert np.array_equal(a.flat_events, b.flat_events)
+    assert np.array_equal(a.flat_faces, b.flat_faces)
     for x, y in ((a.flat_points, b.flat_points), (a.flat_directions, b.flat_directions)):
         assert x.dtype == y.dtype
         finite = np.isfinite(x) & np.isfinite(y)

@@ -171,6 +171,63 @@ def test_bvh_matches_brute_force(faces):
         np.testing.assert_array_equal(k3, f2)
 
 
+def _at_vertices(k, seed, count=300):
+    """(mesh, o, d): rays aimed exactly at vertices shared by several faces, so that
+    every face there is hit at the same exact t and rounding decides which t is
+    lowest: the catalogue's hexagon fan (six faces in a plane) and pyramid apex,
+    and every vertex of an icosphere in general position, from outside."""
+    rng = np.random.default_rng(seed)
+    if k < 2:
+        seam = {s.name: s for s in catalogue.SEAMS}[("coplanar-vertex", "folded-vertex")[k]]
+        t = seam.triangles
+        o, d = seam.rays(count, seed=seed)
+        return Mesh(t.reshape(-1, 3), np.arange(3 * len(t)).reshape(-1, 3)), o, d
+    v, f = _icosphere(2)
+    mesh = Mesh(v @ _rotation(4).T + [0.2, 0.1, -0.3], f)
+    aim = np.repeat(mesh.vertices, 2, axis=0)
+    centre = mesh.vertices.mean(axis=0)
+    o = centre + 3 * (aim - centre) + 0.3 * rng.normal(size=aim.shape)  # nearly radial
+    return mesh, o, aim - o
+
+
+@pytest.mark.parametrize("k", range(3))
+def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
+    """The BVH (compiled and as Python), compiled brute force and numpy's brute force
+    find the same t and face for rays through shared vertices: a face hit at the
+    best t exactly is never pruned by its box, whose entry t rounds differently."""
+    mesh, o, d = _at_vertices(k, seed=k)
+    n = len(o)
+    tm, skip = np.full(n, np.inf), np.full(n, -1)
+    tree = mesh.bvh().arrays()
+    q = mesh._q64(np.float64)
+    t1, f1 = bvh.nearest_many(*tree, scalar.WATERTIGHT, o, d, tm, skip)
+    t2, f2 = bvh.brute_many(*q, scalar.WATERTIGHT, o, d, tm, skip)
+    t3, f3 = mesh._brute_numpy(o, d, "watertight", skip, tm)
+    assert np.all(np.isfinite(t2)) and np.all(f2 >= 0)
+    for t, f in ((t1, f1), (t3, f3)):
+        np.testing.assert_array_equal(t, t2)
+        np.testing.assert_array_equal(f, f2)
+    py = getattr(bvh.nearest_many, "py_func", bvh.nearest_many)
+    m = 40  # the BVH as plain Python: a few rays
+    t4, f4 = py(*tree, scalar.WATERTIGHT, o[:m], d[:m], tm[:m], skip[:m])
+    np.testing.assert_array_equal(f4, f2[:m])
+
+
+@pytest.mark.parametrize("k", range(3))
+def test_a_ray_and_its_batch_report_the_same_faces_at_vertices(k):
+    """`trace` (the one-ray engine, compiled or plain Python) and `trace_many` (both
+    backends) agree on the face at every event of rays through shared vertices."""
+    mesh, o, d = _at_vertices(k, seed=10 + k, count=120)
+    scene = lesson.Scene([mesh], backend="auto")
+    many = scene.trace_many(o, d, max_bounces=4)
+    assert np.all(many.count >= 1)
+    if scene.backend == "numba":  # numpy's tracer finds each face again from its t
+        numpy_many = scene.using("numpy").trace_many(o, d, max_bounces=4)
+        assert np.array_equal(numpy_many.flat_faces, many.flat_faces)
+    for i in range(0, len(o), max(1, len(o) // 60)):
+        assert np.array_equal(scene.trace(o[i], d[i], max_bounces=4).faces, many.path(i).faces)
+
+
 def _icosphere(subdivisions=2):
     t = (1 + 5**0.5) / 2
     v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],

@@ -37,7 +37,10 @@ count.
 
 Traversal: the child whose box the ray enters first goes first, the other
 waits with its entry t and is skipped if a hit nearer than that is found by
-then; a fixed stack of `STACK` entries (the build caps the depth below it). The slab test is
+then (nearer by more than the rounding of a box's t: a face hit at the same t,
+sharing a vertex or an edge with the best one, is still tested, so that ties
+go to the lower face as in brute force); a fixed stack of `STACK` entries (the
+build caps the depth below it). The slab test is
 pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
 1 + 2 gamma(3) and a few ulps of the rays' dtype
 (for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
@@ -218,9 +221,9 @@ def _slab(lo, hi, o, inv, t0, t1, widen):
 
 
 @jit
-def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_best, widen):
-    """The entry t of the ray into node k's box, or inf if it misses it before t_best."""
-    t0, t1 = 0.0, t_best
+def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
+    """The entry t of the ray into node k's box, or inf if it misses it before t_far."""
+    t0, t1 = 0.0, t_far
     # float(): in plain Python the box's numbers would be numpy scalars, whose
     # 0 * inf warns; Python floats (and compiled code) give a quiet NaN.
     t0, t1 = _slab(float(nodes_lo[k, 0]), float(nodes_hi[k, 0]), ox, ix, t0, t1, widen)
@@ -263,7 +266,12 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     t_best, f_best = t_max, -1
     top = 0
     k = root
-    if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, t_best, widen) == INF:
+    # Boxes are pruned beyond t_best widened as their far t is: a face hit at t_best
+    # exactly (a vertex or edge shared with the best face, on its box's boundary)
+    # must still be tested, for the lower face to win as in brute force; the box's
+    # entry t there may round a few ulps beyond the face's t.
+    reach = t_best * widen
+    if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, reach, widen) == INF:
         return INF, -1
     while True:
         count = nodes_info[k, 1]
@@ -289,11 +297,12 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                     continue
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
                     t_best, f_best = t, f
+                    reach = t_best * widen
         else:
             # Into the child the ray enters first; the other waits on the stack.
             near, far = k + 1, nodes_info[k, 0]
-            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, t_best, widen)
-            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, t_best, widen)
+            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, reach, widen)
+            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, reach, widen)
             if tf < tn:
                 near, far, tn, tf = far, near, tf, tn
             if tf != INF:
@@ -302,12 +311,12 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
             if tn != INF:
                 k = near
                 continue
-        # Pop the next node that the ray still enters before the best hit (its box
-        # test again would say the same: only t_best has changed since, shrinking).
+        # Pop the next node that the ray still enters within reach of the best hit (its
+        # box test again would say the same: only t_best has changed since, shrinking).
         found = False
         while top > 0:
             top -= 1
-            if stack[2 * top + 1] <= t_best:
+            if stack[2 * top + 1] <= reach:
                 k = int(stack[2 * top])
                 found = True
                 break
