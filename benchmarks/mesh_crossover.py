@@ -10,9 +10,9 @@ Python. `lesson.tracer.kinds.mesh.BVH_MIN_FACES` (compiled) and
 """
 
 import argparse
-import time
 
 import numpy as np
+from _timing import best_of
 
 from lesson.tracer.engine import bvh
 from lesson.tracer.engine import triangle as scalar
@@ -20,12 +20,7 @@ from lesson.tracer.kinds.mesh import Mesh
 
 
 def rate(fn, n, repeat=3):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return n / best / 1e6
+    return n / best_of(repeat, fn) / 1e6
 
 
 def main():
@@ -56,7 +51,8 @@ def main():
             py = bvh.nearest_many
         row.append(rate(lambda: mesh._brute_numpy(o, d, "watertight", skip, tm), n))  # noqa: B023
         m = max(50, n // 20)
-        row.append(rate(lambda: py(*tree.arrays(), 2, o[:m], d[:m], tm[:m], skip[:m]), m, 1))  # noqa: B023
+        # Best of two: the first call of the plain-Python kernels pays for warming up.
+        row.append(rate(lambda: py(*tree.arrays(), 2, o[:m], d[:m], tm[:m], skip[:m]), m, 2))  # noqa: B023
         print(f"{row[0]:>6} " + " ".join(f"{x:>9.3f}" for x in row[1:]))
 
 

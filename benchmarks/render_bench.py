@@ -16,22 +16,13 @@ few repeats, the least noisy estimate on a shared machine.
 import argparse
 import inspect
 import io
-import time
 
+from _timing import best_of
 from matplotlib import image as mimage
 
 from lesson import Camera, Scene, render
 from lesson.course.pictures import png_bytes
 from lesson.tracer import exercises
-
-
-def best_of(repeats, fn):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def rerender(scene, camera, max_bounces):

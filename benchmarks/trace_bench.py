@@ -27,24 +27,15 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from importlib.resources import files
 
 import numpy as np
+from _timing import best_of
 
 from lesson.tracer.scene import _numba_available
 from lesson.tracer.scenefile import load_scene
 
 EXAMPLES = files("lesson") / "examples"
-
-
-def best_of(repeats, fn):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def bundle(rays, seed=6):

@@ -345,23 +345,11 @@ def test_rainbow_panel_without_ipywidgets(monkeypatch, capsys):
 # === Traced: rays through a drop with sampled splitting, and a glass prism === #
 
 
-def _need(*names):
-    """Skip unless Scene.trace_many takes these keywords (the light issue's API)."""
-    import inspect
-
-    from lesson.tracer.scene import Scene
-
-    missing = [x for x in names if x not in inspect.signature(Scene.trace_many).parameters]
-    if missing:
-        pytest.skip(f"Scene.trace_many has no {', '.join(missing)} yet (issue 11's tracer API)")
-
-
 def _drop_fan(glass, wavelength=None, n_rays=30_000, seed=11):
     """A fan of rays along +x in the plane z = 0, at heights from 0.7 to 1 (where both
     bows' rays enter), through a unit drop, split by Fresnel's probabilities."""
     import lesson
 
-    _need("fresnel", "seed", "wavelength")
     scene = lesson.Scene([lesson.Sphere([0, 0, 0], 1, glass=glass)])
     b = 0.7 + 0.3 * (np.arange(n_rays) + 0.5) / n_rays
     origins = np.column_stack([np.full(n_rays, -3.0), b, np.zeros(n_rays)])
@@ -430,7 +418,6 @@ def test_traced_prism_deviates_least_at_the_closed_form(each_backend, wavelength
     from lesson import Material
     from lesson.tracer.scene import REFRACT
 
-    _need("wavelength")
     shapes = pytest.importorskip("lesson.tracer.shapes", reason="no lesson.tracer.shapes yet")
     bk7 = Material.named("N-BK7")
     apex = 60.0
