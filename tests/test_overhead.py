@@ -370,6 +370,25 @@ def test_answers_keep_nothing_of_the_engines_scratch_rows(max_bounces, keep):
         assert not any(np.shares_memory(now, x) for s in scene_module._SCRATCH for x in s)
 
 
+def test_threads_tracing_many_rays_at_once_get_their_own_scratch():
+    """trace_many from several threads at once (scratch sets are shared by all scenes):
+    each answer as when traced alone."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    scene = Scene([Sphere([0, 0, 0], 1), Sphere([2.2, 0, 0], 1), Sphere([1.1, 1.9, 0], 1)])
+    rng = np.random.default_rng(8)
+    bundles = []
+    for _ in range(8):
+        d = np.array([-0.11, -0.03, -1.0]) + 0.05 * rng.standard_normal((2000, 3))
+        bundles.append((np.tile([1.1, 0.635, 4.0], (2000, 1)), d))
+    alone = [scene.trace_many(o, d, 10) for o, d in bundles]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda od: scene.trace_many(*od, 10), bundles * 2))
+    assert sum(int(a.count.sum()) for a in alone) > 2000
+    for a, b in zip(alone * 2, together):
+        assert_same_paths(a, b)
+
+
 def test_threads_tracing_one_scene_get_their_own_rows():
     from concurrent.futures import ThreadPoolExecutor
 
