@@ -300,14 +300,17 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                     reach = t_best * widen
         else:
             # Into the child the ray enters first; the other waits on the stack.
-            near, far = k + 1, nodes_info[k, 0]
-            tn = _box(nodes_lo, nodes_hi, near, ox, oy, oz, ix, iy, iz, reach, widen)
-            tf = _box(nodes_lo, nodes_hi, far, ox, oy, oz, ix, iy, iz, reach, widen)
-            if tf < tn:
-                near, far, tn, tf = far, near, tf, tn
-            if tf != INF:
-                stack[2 * top], stack[2 * top + 1] = far, tf
-                top += 1
+            left, right = k + 1, nodes_info[k, 0]
+            tl = _box(nodes_lo, nodes_hi, left, ox, oy, oz, ix, iy, iz, reach, widen)
+            tr = _box(nodes_lo, nodes_hi, right, ox, oy, oz, ix, iy, iz, reach, widen)
+            # Ordered without branches (which child is nearer varies from node to node,
+            # and a branch on it is often mispredicted); the farther is written to the
+            # stack always and kept if its box was entered (t never NaN here).
+            first = int(tr < tl)
+            near, far = left + first * (right - left), right - first * (right - left)
+            tn, tf = min(tl, tr), max(tl, tr)
+            stack[2 * top], stack[2 * top + 1] = far, tf
+            top += int(tf != INF)
             if tn != INF:
                 k = near
                 continue

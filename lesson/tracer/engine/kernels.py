@@ -185,7 +185,7 @@ def _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
     if f2 * a - fv * fv - rr * a > margin * a:
         return True  # the line misses: |l|^2 > r^2
     # Outside (c = |f|^2 - r^2 > 0) and moving away (b = 2 f.v > 0): both roots < 0.
-    return f2 - rr > margin and fv > AHEAD_MARGIN * (f2 + a)
+    return (f2 - rr > margin) & (fv > AHEAD_MARGIN * (f2 + a))  # (`&`: see _clear_miss)
 
 
 @jit

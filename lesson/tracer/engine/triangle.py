@@ -299,7 +299,10 @@ def _clear_miss(kz, swap, sx, sy, ax, ay, az, bx, by, bz, cx, cy, cz):
     eu = MISS_MARGIN * nb * nc + slack
     ev = MISS_MARGIN * nc * na + slack
     ew = MISS_MARGIN * na * nb + slack
-    return (u < -eu or v < -ev or w < -ew) and (u > eu or v > ev or w > ew)
+    # `|` and `&`, not `or` and `and`: the signs vary from test to test, and a branch
+    # on each would often be mispredicted (measured on exercise 4's rays: 22 -> 13 ns
+    # a test, the tracer's first hits 117 -> 80 ns a ray).
+    return ((u < -eu) | (v < -ev) | (w < -ew)) & ((u > eu) | (v > ev) | (w > ew))
 
 
 @jit
@@ -318,12 +321,12 @@ def _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
     u = _r(_r(Bx * Cy, f32) - _r(By * Cx, f32), f32)
     v = _r(_r(Cx * Ay, f32) - _r(Cy * Ax, f32), f32)
     w = _r(_r(Ax * By, f32) - _r(Ay * Bx, f32), f32)
-    if f32 and (u == 0 or v == 0 or w == 0):
+    if f32 and ((u == 0) | (v == 0) | (w == 0)):
         # An edge function of exactly 0 may be a float32 rounding: redo in float64.
         u = _r(Bx * Cy - By * Cx, f32)
         v = _r(Cx * Ay - Cy * Ax, f32)
         w = _r(Ax * By - Ay * Bx, f32)
-    if (u < 0 or v < 0 or w < 0) and (u > 0 or v > 0 or w > 0):
+    if ((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0)):  # (see _clear_miss)
         return INF, 0.0, 0.0, False
     det = _r(_r(u + v, f32) + w, f32)
     if det == 0:
@@ -350,7 +353,7 @@ def _cross(ax, ay, az, bx, by, bz, f32):
 
 @jit
 def _inside(t2, t3, f32):
-    return t2 >= 0 and t3 >= 0 and _r(t2 + t3, f32) <= 1
+    return (t2 >= 0) & (t3 >= 0) & (_r(t2 + t3, f32) <= 1)
 
 
 @jit
@@ -502,7 +505,7 @@ def framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
             f32,
         )
         t1, t2, t3, hit = _solve(vx, vy, vz, tx, ty, tz, e1x, e1y, e1z, e2x, e2y, e2z, f32)
-    if not (hit and t1 > 0):
+    if not (hit & (t1 > 0)):
         return INF, 0.0, 0.0
     return _unscale(t1, e - ev, f32), t2, t3
 
