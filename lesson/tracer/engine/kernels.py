@@ -182,10 +182,12 @@ def _nothing_ahead(px, py, pz, vx, vy, vz, cx, cy, cz, r):
         return False
     fv = fx * vx + fy * vy + fz * vz
     margin = AHEAD_MARGIN * (f2 + rr)
-    if f2 * a - fv * fv - rr * a > margin * a:
-        return True  # the line misses: |l|^2 > r^2
-    # Outside (c = |f|^2 - r^2 > 0) and moving away (b = 2 f.v > 0): both roots < 0.
-    return (f2 - rr > margin) & (fv > AHEAD_MARGIN * (f2 + a))  # (`&`: see _clear_miss)
+    # The line misses (|l|^2 > r^2); or p is outside (c = |f|^2 - r^2 > 0) and moving
+    # away (b = 2 f.v > 0): both roots < 0. Both worked out, joined by `|` and `&`
+    # rather than branches, which of them holds varying from sphere to sphere.
+    misses = f2 * a - fv * fv - rr * a > margin * a
+    behind = (f2 - rr > margin) & (fv > AHEAD_MARGIN * (f2 + a))
+    return misses | behind
 
 
 @jit

@@ -235,15 +235,11 @@ def _scaled9(p1x, p1y, p1z, o1x, o1y, o1z, p2x, p2y, p2z, o2x, o2y, o2z,
 def _permute(kz, swap, x, y, z):
     """(x, y, z) permuted so that the last is component kz, the first two the others
     in cyclic order, swapped when `swap` (`lesson.triangle._permutation`)."""
-    if kz == 0:
-        a, b, c = y, z, x
-    elif kz == 1:
-        a, b, c = z, x, y
-    else:
-        a, b, c = x, y, z
-    if swap:
-        a, b = b, a
-    return a, b, c
+    # Selects rather than branches: kz and swap vary from ray to ray.
+    a = y if kz == 0 else (z if kz == 1 else x)
+    b = z if kz == 0 else (x if kz == 1 else y)
+    c = x if kz == 0 else (y if kz == 1 else z)
+    return (b if swap else a), (a if swap else b), c
 
 
 @jit
