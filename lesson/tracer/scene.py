@@ -671,22 +671,18 @@ class Scene:
         """The engine's padded output for rays o, d (float64 holding `dtype`; glass,
         ids and seed as `_engine_chunk` checked them): [points (n, w, 3),
         directions, hits (n, w), events, count (n,), faces (n, w)], w = 1 if last
-        else bounces; written into `scratch` (`_scratch_take`) if given and large
-        enough, else into new arrays."""
+        else bounces; views of `scratch` (`_scratch_take`) if given and large
+        enough, else of new rows."""
         (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
          meshes) = self._engine_args(dtype)  # fmt: skip
         stride = glass.shape[1] if len(glass) > 1 else 0
         n, width = len(o), 1 if last else bounces
-        if scratch is not None and n * width <= len(scratch[0]):
-            points, dirs, hits, events, faces = (
-                x[: n * width].reshape(n, width, *x.shape[1:]) for x in scratch[:5]
-            )
-            count = scratch[5][:n]
-        else:
-            points, dirs = np.empty((n, width, 3)), np.empty((n, width, 3))
-            hits, events = np.empty((n, width), dtype=int), np.empty((n, width), dtype=np.int8)
-            count = np.empty(n, dtype=int)
-            faces = np.empty((n, width), dtype=int)
+        if scratch is None or n * width > len(scratch[0]):
+            scratch = _engine_rows(n * width, n)
+        points, dirs, hits, events, faces = (
+            x[: n * width].reshape(n, width, *x.shape[1:]) for x in scratch[:5]
+        )
+        count = scratch[5][:n]
         tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass.reshape(-1), stride, ids, seed, spawn, t_min, extent,
             delta_f, gamma, bounces, last, points.reshape(-1, 3), dirs.reshape(-1, 3),
@@ -957,10 +953,14 @@ def _scratch_take():
             return scratch
     except IndexError:
         pass
-    rows = CHUNK_SLOTS
+    return _engine_rows(CHUNK_SLOTS, CHUNK_SLOTS)
+
+
+def _engine_rows(rows, rays):
+    """New event rows and counts for `Scene._engine_run` (as `_scratch_take` gives them)."""
     return (np.empty((rows, 3)), np.empty((rows, 3)), np.empty(rows, dtype=int),
             np.empty(rows, dtype=np.int8), np.empty(rows, dtype=int),
-            np.empty(rows, dtype=int))  # fmt: skip
+            np.empty(rays, dtype=int))  # fmt: skip
 
 
 def _scratch_give(scratch):
