@@ -2,6 +2,7 @@
 no seam leaks on a closed mesh, scene files and validation. No timings here."""
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -169,6 +170,22 @@ def test_bvh_matches_brute_force(faces):
         t3, k3 = mesh._brute_numpy(o, d, method, skip, tm)
         np.testing.assert_array_equal(t3, t2)
         np.testing.assert_array_equal(k3, f2)
+
+
+@pytest.mark.parametrize("s", (2.0**-1030, 1e-200, 1e200, 2.0**1020))
+def test_bvh_splits_do_not_depend_on_the_meshs_scale(s):
+    # The SAH's areas would underflow to 0 or overflow to inf at these scales, and
+    # its splits degrade to halving by count; scaled, the tree is the same at any size.
+    rng = np.random.default_rng(11)
+    vertices, f = _random_mesh(rng, 200)
+    q = [np.ascontiguousarray(vertices[f[:, k]]) for k in range(3)]
+    one = bvh.build(*q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow or underflow warning either
+        scaled = bvh.build(*(x * s for x in q))
+    np.testing.assert_array_equal(scaled.nodes_info, one.nodes_info)
+    np.testing.assert_array_equal(scaled.tri_face, one.tri_face)
+    assert np.all(scaled.nodes_lo <= scaled.nodes_hi)
 
 
 def _at_vertices(k, seed, count=300):
@@ -356,7 +373,8 @@ def test_exact_case():
     [
         ([[0, 0, 0], [1, 0, 0]], [[0, 1, 2]], "faces must index"),
         ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, -1]], "faces must index"),
-        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2.0]], "faces must be integers"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2.0]], "whole numbers: pass faces.astype"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 1.5]], r"faces must be integers[^;]*$"),
         ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, True]], "faces must be integers"),
         ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1]], "faces must have shape"),
         ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [], "faces must have shape"),

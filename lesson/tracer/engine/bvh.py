@@ -33,7 +33,8 @@ to leaves of `LEAF` = 1 triangle: a watertight test costs three or four box
 tests here, and soups of 16 to 1024 triangles ran 10-20 % faster with leaves
 of 1 than of 2 and 30-40 % faster than of 4 (benchmarks/peers.py's soups). A
 split that the bins cannot make (all centroids equal) halves the triangles by
-count.
+count. The costs are worked out on the boxes scaled to the root's, so that the
+tree of a mesh is the same at any size in the float range.
 
 Traversal: the child whose box the ray enters first goes first, the other
 waits with its entry t and is skipped if a hit nearer than that is found by
@@ -133,7 +134,14 @@ def build(q1, q2, q3):
     q1, q2, q3 = (np.ascontiguousarray(q, dtype=np.float64) for q in (q1, q2, q3))
     lo = np.minimum(np.minimum(q1, q2), q3)
     hi = np.maximum(np.maximum(q1, q2), q3)
-    centroid = (lo + hi) / 2
+    # The split decisions on the boxes moved and scaled by a power of two to the root
+    # box's [0, 1]: a mesh's areas at 1e200 would overflow, at 1e-200 underflow to 0
+    # (the nodes' boxes themselves are the exact ones). Halves: no difference overflows.
+    base = lo.min(axis=0) / 2
+    span = float(np.max(hi / 2 - base))
+    e = int(np.frexp(span)[1]) if 0 < span < np.inf else 0
+    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
+    centroid = slo / 2 + shi / 2
     nodes_lo, nodes_hi, nodes_info, order = [], [], [], []
 
     def area(l, h):
@@ -160,8 +168,8 @@ def build(q1, q2, q3):
             count = np.bincount(b, minlength=BINS)
             blo = np.full((BINS, 3), np.inf)
             bhi = np.full((BINS, 3), -np.inf)
-            np.minimum.at(blo, b, lo[idx])
-            np.maximum.at(bhi, b, hi[idx])
+            np.minimum.at(blo, b, slo[idx])
+            np.maximum.at(bhi, b, shi[idx])
             llo, lhi = np.minimum.accumulate(blo), np.maximum.accumulate(bhi)
             rlo = np.minimum.accumulate(blo[::-1])[::-1]
             rhi = np.maximum.accumulate(bhi[::-1])[::-1]

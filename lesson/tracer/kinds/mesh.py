@@ -522,16 +522,31 @@ def _signed_volume(mesh):
     return float(np.sum(terms) / 6), float(16 * eps * np.sum(size) / 6)
 
 
+def _whole(flat):
+    """A hint for faces given as floats that are all whole numbers (np.loadtxt's)."""
+    if any(isinstance(x, (bool, np.bool_)) for x in flat):
+        return ""
+    try:
+        values = np.array(flat, dtype=np.float64)
+    except (TypeError, ValueError):
+        return ""
+    if values.size and np.all(np.isfinite(values) & (values == np.round(values))):
+        return "; they are whole numbers: pass faces.astype(int)"
+    return ""
+
+
 def _faces(faces, nv):
     try:
         flat = np.asarray(faces, dtype=object).ravel()
-        if any(isinstance(x, (bool, np.bool_, float, np.floating)) for x in flat):
-            raise _validate.InputError(f"faces must be integers of shape (F, 3), got {faces!r}")
         raw = np.asarray(faces)
     except (TypeError, ValueError):
         raise _validate.InputError(
             f"faces must be integers of shape (F, 3), got {faces!r}"
         ) from None
+    if any(isinstance(x, (bool, np.bool_, float, np.floating)) for x in flat):
+        raise _validate.InputError(
+            f"faces must be integers of shape (F, 3), got {faces!r}" + _whole(flat)
+        )
     if raw.dtype.kind not in "iu" and not (raw.dtype == object or raw.size == 0):
         raise _validate.InputError(f"faces must be integers of shape (F, 3), got dtype {raw.dtype}")
     if raw.dtype == object and not all(
