@@ -223,7 +223,7 @@ def test_answers_do_not_depend_on_the_thread_count():
 
 def padded_by_hand(scene, o, d, max_bounces):
     """The padded arrays as `Scene._paths` built them before Paths went ragged."""
-    records = scene._run(o, d, max_bounces)
+    records = list(scene._run(o, d, max_bounces))
     n, b = len(o), len(records)
     points = np.full((n, b, 3), np.nan, dtype=o.dtype)
     dirs = np.full((n, b, 3), np.nan, dtype=o.dtype)
@@ -269,6 +269,94 @@ def test_keep_last_and_chunks_give_the_full_answers(backend, monkeypatch):
     monkeypatch.setattr(scene_module, "CHUNK_PAIRS", 50)
     monkeypatch.setattr(scene_module, "CHUNK_SLOTS", 100)
     assert_same(Scene(objects, backend=backend).trace_many(p0, v0, 20), full, ulps=0)
+
+
+# === Trapped rays: max_bounces, rows as they are needed, Ctrl-C, memory === #
+
+# Two parallel mirrors and a ray between them, up and down for ever; a second ray
+# beside them escapes at once.
+TRAPPED = [Plane([0, 0, 0], [0, 0, 1]), Plane([0, 0, 1], [0, 0, -1])]
+TRAPPED_O = np.array([[0.1, 0.2, 0.5], [0.3, 0.1, 0.25], [0.0, 0.0, 2.0]])
+TRAPPED_D = np.array([[0.01, 0.0, 1.0], [0.0, -0.02, 1.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=needs_numba)])
+def test_max_bounces_beyond_the_limit_is_refused(backend):
+    scene = Scene(TRAPPED, backend=backend)
+    limit = scene_module.MAX_BOUNCES
+    for call in (
+        lambda m: scene.trace(TRAPPED_O[0], TRAPPED_D[0], max_bounces=m),
+        lambda m: scene.trace_many(TRAPPED_O, TRAPPED_D, max_bounces=m),
+        lambda m: next(scene.trace_chunks(TRAPPED_O, TRAPPED_D, max_bounces=m)),
+    ):
+        for bad in (limit + 1, 10**9):
+            with pytest.raises(lesson.InputError, match=f"max_bounces must be at most {limit}"):
+                call(bad)
+    # At the limit, a ray that escapes at once costs no more than with the default.
+    assert scene.trace(TRAPPED_O[2], TRAPPED_D[2], max_bounces=limit).events == ()
+
+
+@needs_numba
+@pytest.mark.parametrize("max_bounces", [9, 300, 5000])
+def test_a_trapped_ray_keeps_every_event_as_its_rows_grow(max_bounces):
+    # Room for a few events at first (ENGINE_SLOTS rays at once, SPARE_ROWS one ray),
+    # traced again with more until max_bounces: the same events as the numpy backend.
+    fast, slow = (Scene(TRAPPED, backend=b) for b in ("numba", "numpy"))
+    many = fast.trace_many(TRAPPED_O, TRAPPED_D, max_bounces)
+    assert many.count.tolist() == [max_bounces, max_bounces, 0]
+    if max_bounces <= 300:  # (the numpy backend takes 0.1 ms a bounce)
+        assert_same(many, slow.trace_many(TRAPPED_O, TRAPPED_D, max_bounces))
+    for i in range(2):
+        one, row = fast.trace(TRAPPED_O[i], TRAPPED_D[i], max_bounces), many.path(i)
+        assert len(one) == max_bounces and one.events == row.events
+        assert np.array_equal(one.points, row.points) and np.array_equal(one.hits, row.hits)
+        z = one.points[:, 2]  # on one mirror or the other, within rounding
+        assert np.all(np.isfinite(one.points)) and np.all(np.abs(z - np.round(z)) < 1e-12)
+
+
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=needs_numba)])
+def test_trapped_rays_are_traced_in_chunks_of_bounded_work(backend, monkeypatch):
+    # Python sees Ctrl-C only between calls of the compiled tracer: a call gets at
+    # most CHUNK_WORK bounces (rays x max_bounces), and the answers do not change.
+    scene = Scene(TRAPPED, backend=backend)
+    o, d = np.repeat(TRAPPED_O, 20, axis=0), np.repeat(TRAPPED_D, 20, axis=0)
+    whole = scene.trace_many(o, d, 40)
+    monkeypatch.setattr(scene_module, "CHUNK_WORK", 200)
+    calls = []
+    chunk = scene._engine_chunk if backend == "numba" else scene._numpy_chunk
+    monkeypatch.setattr(scene, "_engine_chunk" if backend == "numba" else "_numpy_chunk",
+                        lambda o, *a, **k: calls.append(len(o)) or chunk(o, *a, **k))  # fmt: skip
+    for keep in ("all", "last"):
+        calls.clear()
+        part = scene.trace_many(o, d, 40, keep=keep)
+        if backend == "numba":
+            assert max(calls) <= 200 // 40 and sum(calls) == len(o)
+        if keep == "all":
+            assert_same(part, whole, ulps=0)
+        else:
+            assert np.array_equal(part.count, whole.count)
+
+
+def test_paths_larger_than_the_memory_are_refused_with_a_way_out(monkeypatch, tmp_path):
+    # An allocation larger than the memory may be granted and the process killed as it
+    # fills it: beyond CHECKED_BYTES the memory available is looked at first.
+    meminfo = tmp_path / "meminfo"
+    meminfo.write_text("MemTotal: 4000 kB\nMemAvailable:     1000 kB\n")
+    monkeypatch.setattr(scene_module, "MEMINFO", str(meminfo))
+    monkeypatch.setattr(scene_module, "CHECKED_BYTES", 1 << 16)
+    for backend in ("numpy", "numba") if numba else ("numpy",):
+        scene = Scene(TRAPPED, backend=backend)
+        with pytest.raises(
+            MemoryError, match="more than the 0.0 GiB of memory available.*keep='last'"
+        ):
+            scene.trace_many(
+                np.repeat(TRAPPED_O, 10, axis=0), np.repeat(TRAPPED_D, 10, axis=0), 3000
+            )
+        # What fits is traced as ever, and keep="last" fits.
+        assert scene.trace_many(TRAPPED_O, TRAPPED_D, 20).count.tolist() == [20, 20, 0]
+        last = scene.trace_many(np.repeat(TRAPPED_O, 10, axis=0), np.repeat(TRAPPED_D, 10, axis=0),
+                                3000, keep="last")  # fmt: skip
+        assert last.count.max() == 3000
 
 
 def test_no_rays_and_no_hits():

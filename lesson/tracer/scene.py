@@ -97,8 +97,21 @@ KEEP = ("all", "last")
 # about this many event slots.
 CHUNK_PAIRS = 1 << 14
 CHUNK_SLOTS = 1 << 18
-# The compiled path's first pass keeps room for this many events per ray.
+# The compiled path's first pass keeps room for this many events per ray; the rays
+# that fill it are traced again with GROWTH times the room, and so on.
 ENGINE_SLOTS = 8
+GROWTH = 16
+# The most events a ray may have: one trapped between two parallel mirrors runs to
+# it, keeping each (100000 take 6.5 MB, about 15 ms compiled and 10 s in numpy).
+MAX_BOUNCES = 100_000
+# At most this many bounces (rays x max_bounces) per call of the compiled tracer:
+# Python sees Ctrl-C only between calls, so that trapped rays hold it up for a
+# second or two at most.
+CHUNK_WORK = 1 << 25
+# Arrays larger than this are checked against the memory available first (a larger
+# request than there is may be granted, and the process killed as it fills it).
+CHECKED_BYTES = 1 << 28
+MEMINFO = "/proc/meminfo"  # where Linux tells the memory available
 # `trace` keeps spare output rows for one ray up to this many bounces (a few kB).
 SPARE_ROWS = 256
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
@@ -410,7 +423,7 @@ class Scene:
         ('refract', 'refract')
         """
         (p0, v0), floats = _one_ray(p0, v0, "trace_many")
-        max_bounces = _count(max_bounces, "max_bounces")
+        max_bounces = _bounces(max_bounces)
         wavelength = _wavelengths(wavelength, 1)
         seed = _seed(fresnel, seed)
         glass = self._glass_rows(wavelength)[0] if self._dispersive else self._fixed
@@ -519,7 +532,7 @@ class Scene:
         memory the allocator may keep."""
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
-            size = max(1, CHUNK_SLOTS // width)
+            size = max(1, min(CHUNK_SLOTS // width, CHUNK_WORK // max(max_bounces, 1)))
             trace = self._engine_chunk
         else:
             size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
@@ -552,12 +565,26 @@ class Scene:
 
     def _numpy_chunk(self, o, d, max_bounces, keep, glass, ids, seed):
         """[points, directions, hits, events, count, faces] of rays o, d, ragged, by `_run`."""
-        records = self._run(o, d, max_bounces, glass, ids, seed)
+        steps = self._run(o, d, max_bounces, glass, ids, seed)
         count = np.zeros(len(o), dtype=int)
-        for idx, *_ in records:
-            count[idx] += 1
+        if keep == "last":  # each ray's latest event over the one before: one row a ray
+            points, dirs = np.empty((len(o), 3), o.dtype), np.empty((len(o), 3), o.dtype)
+            hits, events, faces = (np.empty(len(o), t) for t in (int, np.int8, int))
+            for idx, p, v, obj, ev, face in steps:
+                points[idx], dirs[idx], hits[idx], events[idx], faces[idx] = p, v, obj, ev, face
+                count[idx] += 1
+            kept = count > 0
+            return [points[kept], dirs[kept], hits[kept], events[kept], count, faces[kept]]
+        records, held = [], 0
+        for record in steps:
+            records.append(record)
+            count[record[0]] += 1
+            held += len(record[0])
+            if len(records) % 256 == 0:  # the records so far, and the answer made of them
+                _room(2 * held * EVENT_BYTES, f"the events of {len(o)} rays")
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
         total = int(count.sum())
+        _room(total * EVENT_BYTES, f"the events of {len(o)} rays")
         points = np.empty((total, 3), dtype=o.dtype)
         dirs = np.empty((total, 3), dtype=o.dtype)
         hits = np.empty(total, dtype=int)
@@ -566,10 +593,6 @@ class Scene:
         for k, (idx, p, v, obj, ev, face) in enumerate(records):
             at = start[idx] + k
             points[at], dirs[at], hits[at], events[at], faces[at] = p, v, obj, ev, face
-        if keep == "last":
-            last = (start + count - 1)[count > 0]
-            points, dirs, hits, events = points[last], dirs[last], hits[last], events[last]
-            faces = faces[last]
         return [points, dirs, hits, events, count, faces]
 
     # === The compiled (or plain Python) per-ray tracer: lesson.tracer.engine === #
@@ -645,25 +668,37 @@ class Scene:
             out = self._engine_run(o, d, max_bounces, last, dtype, glass, ids, seed, scratch)
             return _ragged(out, np.minimum(out[4], 1) if last else out[4], dtype, into)
         first = self._engine_run(o, d, ENGINE_SLOTS, False, dtype, glass, ids, seed, scratch)
-        again = first[4] == ENGINE_SLOTS
-        if not again.any():
+        if not np.any(first[4] == ENGINE_SLOTS):
             return _ragged(first, first[4], dtype, into)
-        rows = glass[again] if len(glass) > 1 else glass
-        second = self._engine_run(o[again], d[again], max_bounces, False, dtype, rows,
-                                  ids[again], seed)  # fmt: skip
+        # The rays that filled their room, traced again with GROWTH times as much (to
+        # max_bounces), until none is left: rows for the events they have, not for
+        # max_bounces each (a ray that ends after 20 of 100000 bounces takes 20 rows).
         count = first[4].copy()
-        count[again] = second[4]
-        # Both passes gathered straight to each ray's own rows of the answer.
+        passes, rays, width = [(first, slice(None), ENGINE_SLOTS)], np.arange(len(o)), ENGINE_SLOTS
+        while width < max_bounces:
+            rays = rays[passes[-1][0][4] == width]
+            if not len(rays):
+                break
+            width = min(max_bounces, width * GROWTH)
+            rows = glass[rays] if len(glass) > 1 else glass
+            out = self._engine_run(o[rays], d[rays], width, False, dtype, rows, ids[rays], seed)
+            count[rays] = out[4]
+            passes.append((out, rays, width))
+        # Each pass gathered straight to its rays' own rows of the answer, but for the
+        # rays traced again after it.
         from .engine.ragged import gather
 
         total, start = int(count.sum()), np.cumsum(count) - count
-        flat = (_grow(into, total) if into is not None else
-                [np.empty((total, 3), dtype), np.empty((total, 3), dtype), np.empty(total, int),
-                 np.empty(total, np.int8), np.empty(total, int)])  # fmt: skip
-        first_kept = np.where(again, 0, first[4])
-        gather(*first[:4], first[5], first_kept, dtype, flat, start)
-        del first
-        gather(*second[:4], second[5], second[4], dtype, flat, start[again])
+        if into is not None:
+            flat = _grow(into, total)
+        else:
+            _room(total * EVENT_BYTES, f"the events of {len(o)} rays")
+            flat = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
+                    np.empty(total, int), np.empty(total, np.int8), np.empty(total, int)]  # fmt: skip
+        for out, rays, w in passes:
+            again = (out[4] == w) & (w < max_bounces)
+            gather(*out[:4], out[5], np.where(again, 0, out[4]), dtype, flat, start[rays])
+        del passes
         flat = flat if into is None else into  # (the views of into's new rows go at return)
         return [*flat[:4], count, flat[4]]
 
@@ -706,20 +741,30 @@ class Scene:
         python = self.backend != "numba"
         (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
          meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
-        rows = max(max_bounces, 1)
-        # The output rows, taken from the scene's spare ones if it has some (list.pop
-        # and append are atomic: no two threads get the same), else new.
-        spare = self._spare.get(rows)
-        try:
-            out = spare.pop()
-        except (AttributeError, IndexError):  # none kept for these rows, or all in use
-            out = _one_ray_rows(rows)
-        xyz, ints, events = out
         ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
-        k = tracer.trace_one(p0.dtype == np.float32)(
-            ox, oy, oz, dx, dy, dz, geom, info, glass.tolist() if python else glass, seed,
-            spawn, t_min, extent, delta_f, gamma, max_bounces, xyz, ints, events, *meshes,
-        )  # fmt: skip
+        trace_one = tracer.trace_one(p0.dtype == np.float32)
+        glass = glass.tolist() if python else glass
+        # Room for SPARE_ROWS events at first; a ray that fills it is traced again with
+        # GROWTH times as much, up to max_bounces (rows for the events it has).
+        rows = max(min(max_bounces, SPARE_ROWS), 1)
+        while True:
+            # The output rows, taken from the scene's spare ones if it has some (list.pop
+            # and append are atomic: no two threads get the same), else new.
+            spare = self._spare.get(rows)
+            try:
+                out = spare.pop()
+            except (AttributeError, IndexError):  # none kept for these rows, or all in use
+                out = _one_ray_rows(rows)  # (at most MAX_BOUNCES: 6.5 MB)
+            xyz, ints, events = out
+            k = trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min,
+                          extent, delta_f, gamma, min(max_bounces, rows), xyz, ints, events,
+                          *meshes)  # fmt: skip
+            if k == rows < max_bounces:
+                rows = min(max_bounces, rows * GROWTH)
+                if spare is not None:
+                    spare.append(out)
+                continue
+            break
         # Copies of the first k rows: a Path holds its events alone, and the rows go
         # back to the spares.
         points, dirs = xyz[:k].astype(p0.dtype), xyz[rows : rows + k].astype(p0.dtype)
@@ -735,7 +780,7 @@ class Scene:
 
     def _run(self, o, d, max_bounces, glass=None, ids=None, seed=-1):
         """The events of rays o, d as records (idx, points, directions, objects,
-        events, faces), one per bounce; `glass` rows (default: the scene's at
+        events, faces), yielded bounce after bounce; `glass` rows (default: the scene's at
         DEFAULT_WAVELENGTH), ray numbers `ids` and `seed` (-1: fresnel="refract")
         as in the module."""
         if glass is None:
@@ -747,7 +792,6 @@ class Scene:
         # Glass rows per ray, or one for all; no glass at all: no refraction.
         per_ray = len(glass) > 1
         has_glass = bool(np.isfinite(glass).any())
-        records = []
         # Every live ray has had exactly k events: k is its event counter for sampling.
         for k in range(max_bounces):
             if not len(idx):
@@ -769,11 +813,10 @@ class Scene:
                 back = at[kernels.uniform_array(int(seed), ids[idx[at]], k) < R]
                 v1[back] = reflect_unit(d[back], n[back])
                 event[back] = REFLECT
-            records.append((idx, point, v1, obj, event, face))
+            yield idx, point, v1, obj, event, face
             last, inward, p1 = obj, dot(v1, n_out) < 0, point
             o = self._spawn(point, d, v1, n, o)
             d = v1
-        return records
 
     def _step(self, o, d, last, inward, p1):
         """Each ray's next surface: (hit, obj, o, point, n_out, face).
@@ -958,6 +1001,7 @@ def _scratch_take():
 
 def _engine_rows(rows, rays):
     """New event rows and counts for `Scene._engine_run` (as `_scratch_take` gives them)."""
+    _room(rows * EVENT_BYTES, f"{rays} rays with room for {rows // max(rays, 1)} events each")
     return (np.empty((rows, 3)), np.empty((rows, 3)), np.empty(rows, dtype=int),
             np.empty(rows, dtype=np.int8), np.empty(rows, dtype=int),
             np.empty(rays, dtype=int))  # fmt: skip
@@ -966,6 +1010,33 @@ def _engine_rows(rows, rays):
 def _scratch_give(scratch):
     if len(_SCRATCH) < SCRATCH_SETS:
         _SCRATCH.append(scratch)
+
+
+# Bytes per event row: point and direction (float64), hit and face (int64), event (int8).
+EVENT_BYTES = 8 * 3 + 8 * 3 + 8 + 8 + 1
+
+
+def _room(nbytes, what, total=None):
+    """MemoryError, saying what for, if `nbytes` of new arrays exceed the memory
+    available (looked at once they, or the `total` they grow arrays to, reach
+    CHECKED_BYTES; where MEMINFO tells): rays trapped between mirrors keep every event, and an
+    allocation larger than the memory may be granted, the process then killed as
+    it writes to it."""
+    if max(nbytes, total or 0) < CHECKED_BYTES:
+        return
+    try:
+        with open(MEMINFO) as fh:
+            free = next(
+                int(line.split()[1]) * 1024 for line in fh if line.startswith("MemAvailable")
+            )
+    except (OSError, StopIteration, ValueError, IndexError):
+        return
+    if nbytes > free:
+        raise MemoryError(
+            f"{what} need {nbytes / 2**30:.1f} GiB, more than the {free / 2**30:.1f} GiB of memory "
+            "available: trace them with keep='last', or with trace_chunks, or with a smaller "
+            "max_bounces"
+        )
 
 
 @functools.lru_cache(maxsize=4096)
@@ -988,6 +1059,9 @@ def _grow(flat, rows):
     copy of what it holds, no second copy alive. No view of the arrays may exist
     then (refcheck=False skips numpy's check, which a list holding them would
     fail): the views returned are a function's locals, gone when it returns."""
+    row = sum(f.itemsize * int(np.prod(f.shape[1:])) for f in flat)  # bytes a row
+    _room(rows * row, f"the events of these rays ({len(flat[0]) + rows} in all)",
+          (len(flat[0]) + rows) * row)  # fmt: skip
     tails = []
     for f in flat:
         n = len(f)
@@ -1038,7 +1112,13 @@ def _keep(keep):
 
 
 def _bounces(max_bounces):
-    return _count(max_bounces, "max_bounces")
+    n = _count(max_bounces, "max_bounces")
+    if n > MAX_BOUNCES:
+        raise _validate.InputError(
+            f"max_bounces must be at most {MAX_BOUNCES} (MAX_BOUNCES), got {max_bounces!r}: "
+            "a ray trapped between mirrors runs to it, and its events are kept"
+        )
+    return n
 
 
 def _count(value, name):

@@ -60,10 +60,9 @@ import numpy as np
 
 from .._validate import InputError
 from .kinds import KINDS
-from .scene import Scene
+from .scene import MAX_BOUNCES, Scene  # MAX_BOUNCES: in the file or on the command line
 
 MAX_BYTES = 10 * 2**20  # the largest scene file read, in bytes (10 MiB)
-MAX_BOUNCES = 100_000  # the largest max_bounces, in the file or on the command line
 MAX_DIGITS = 400  # an integer longer than this is "too large" (float64 ends at 309)
 FIFO_WAIT = 3.0  # seconds to wait for the first byte from a FIFO
 
