@@ -12,6 +12,10 @@
 """
 
 import importlib.util
+import json
+import os
+import subprocess
+import sys
 from importlib.resources import files
 from pathlib import Path
 
@@ -288,6 +292,65 @@ def test_ragged_by_reshape_and_by_compress(backend, monkeypatch):
             m.setattr(scene_module, "CHUNK_PAIRS", 16)
             assert_same_paths(part, scene.trace_many(o2, d, max_bounces))
             assert_same_paths(whole, scene.trace_many(o, d, max_bounces))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_answer_grows_past_its_room_as_the_rays_bounce_more(backend, monkeypatch):
+    # The answer keeps room ahead at the events a ray so far; rays that bounce more
+    # and more, chunk after chunk, outgrow it again and again: the same answer.
+    # Two mirrors, z = 0 and z = 1 for 0 < x < 10: the steeper a ray, the more
+    # bounces before it leaves them.
+    corners = np.array([[0, -1, 0], [10, -1, 0], [10, 1, 0], [0, 1, 0]], float)
+    mirrors = [lesson.Mesh(corners + [0, 0, z], [[0, 1, 2], [0, 2, 3]]) for z in (0, 1)]
+    n = 240
+    o = np.column_stack([np.zeros(n), np.zeros(n), np.full(n, 0.5)])
+    d = np.column_stack([np.ones(n), np.zeros(n), np.linspace(0.0, 3.0, n)])
+    scene = Scene(mirrors, backend=backend)
+    whole = scene.trace_many(o, d, 60)
+    assert whole.count[0] < whole.count[-1] and whole.count.max() < 60
+    monkeypatch.setattr(scene_module, "CHUNK_SLOTS", 24)
+    monkeypatch.setattr(scene_module, "CHUNK_PAIRS", 24)
+    grown = []
+    real = scene_module._grow
+    monkeypatch.setattr(scene_module, "_grow", lambda f, r: grown.append(r) or real(f, r))
+    parts = scene.trace_many(o, d, 60)
+    assert len(grown) > 2  # the room ran out more than once
+    assert_same_paths(whole, parts)
+
+
+def test_freed_answers_pages_are_used_again(tmp_path):
+    # glibc gives a freed answer's pages back to the system, and the next call's
+    # answer pays a page fault for each page anew (2.3 us each on the course's
+    # machine) unless `lesson.tracer.allocator` has raised its thresholds.
+    script = tmp_path / "faults.py"
+    script.write_text(
+        "import json, resource\n"
+        "import numpy as np\n"
+        "from lesson import Scene, Sphere\n"
+        "from lesson.tracer import allocator\n"
+        "scene = Scene([Sphere([0, 0, 0], 1), Sphere([2.5, 0, 0], 1)], backend='numpy')\n"
+        "rng = np.random.default_rng(6)\n"
+        "o = np.tile([1.25, 0.3, -6.0], (30000, 1))\n"
+        "d = np.array([0, 0, 1.0]) + 0.08 * rng.standard_normal((30000, 3))\n"
+        "scene.trace_many(o, d, 10)\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "for _ in range(4):\n"
+        "    events = len(scene.trace_many(o, d, 10).flat_hits)\n"
+        "faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 4\n"
+        "print(json.dumps([allocator.keep_freed(), faults, events]))\n"
+    )
+
+    def run(**env):
+        out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                             env={**os.environ, **env}, check=True)  # fmt: skip
+        return json.loads(out.stdout)
+
+    kept, faults, events = run()
+    if not kept:
+        pytest.skip("not glibc: lesson leaves the allocator alone")
+    assert events > 10000  # an answer of some 650 kB and more in its parts
+    assert faults < 100, f"{faults} page faults a call"
+    assert run(LESSON_MALLOC="0")[0] is False
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])

@@ -80,6 +80,7 @@ from .._vec import dot
 from ..material import DEFAULT_WAVELENGTH
 from ..numbers import fmt
 from ..reflection import reflect_unit
+from . import allocator
 from .events import EVENTS, REFLECT, REFRACT, TIR  # (EVENTS re-exported: Paths.events)
 from .events import fresnel_at as _fresnel
 from .kinds import KINDS
@@ -530,6 +531,7 @@ class Scene:
         (`_grow`; the engine writes its chunks there itself), so that the peak is
         the answer and one chunk: no list of parts joined at the end, whose freed
         memory the allocator may keep."""
+        allocator.keep_freed()  # (once: freed answers' pages reused, not faulted in anew)
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
             size = max(1, min(CHUNK_SLOTS // width, CHUNK_WORK // max(max_bounces, 1)))
@@ -542,23 +544,24 @@ class Scene:
         fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
                   np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
         count = np.zeros(len(o), dtype=int)
+        grown = _Growing(fields, len(o)) if len(o) > size else None
         for a in range(0, len(o), size):
             part = slice(a, a + size)
             glass = self._glass_rows(wavelength[part] if per_ray else wavelength)
             ids = np.arange(start + a, start + a + len(o[part]), dtype=np.int64)
-            if len(o) > size and self.backend == "numba":  # written straight to `fields`
+            if grown is not None and self.backend == "numba":  # written straight to `grown`
                 count[part] = trace(o[part], d[part], max_bounces, keep, glass, ids,
-                                    np.int64(seed), into=fields)[4]  # fmt: skip
+                                    np.int64(seed), into=grown)[4]  # fmt: skip
                 continue
             *chunk, count[part], faces = trace(o[part], d[part], max_bounces, keep, glass, ids,
                                                np.int64(seed))  # fmt: skip
-            if len(o) <= size:  # the only chunk: its arrays are the answer
+            if grown is None:  # the only chunk: its arrays are the answer
                 fields = [*chunk, faces]
                 break
-            for flat, x in zip(fields, [*chunk, faces]):
-                _append(flat, x)
+            for view, x in zip(grown.take(len(faces), len(o[part])), [*chunk, faces]):
+                view[...] = x
             del chunk, faces
-        points, dirs, hits, events, faces = fields
+        points, dirs, hits, events, faces = fields if grown is None else grown.done()
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
                      None if seed < 0 else int(seed), self)  # fmt: skip
@@ -629,7 +632,8 @@ class Scene:
 
     def _engine_chunk(self, o, d, max_bounces, keep, glass, ids, seed, into=None):
         """[points, directions, hits, events, count, faces] of rays o, d, by the engine;
-        with `into` (five flat arrays, as `_ragged`), the events appended to them.
+        with `into` (a `_Growing` answer), the events appended to it instead (and
+        None for the arrays).
 
         `glass` (G, M + 1) float64 holds the objects' indices, row i for ray i
         (G = n) or row 0 for all (G = 1), NaN for a mirror; `ids` (n,) int64 are
@@ -690,7 +694,7 @@ class Scene:
 
         total, start = int(count.sum()), np.cumsum(count) - count
         if into is not None:
-            flat = _grow(into, total)
+            flat = into.take(total, len(o))
         else:
             _room(total * EVENT_BYTES, f"the events of {len(o)} rays")
             flat = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
@@ -699,7 +703,8 @@ class Scene:
             again = (out[4] == w) & (w < max_bounces)
             gather(*out[:4], out[5], np.where(again, 0, out[4]), dtype, flat, start[rays])
         del passes
-        flat = flat if into is None else into  # (the views of into's new rows go at return)
+        if into is not None:
+            return [None] * 4 + [count, None]  # (no view of into's rows kept)
         return [*flat[:4], count, flat[4]]
 
     def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed, scratch=None):
@@ -966,15 +971,45 @@ class Scene:
 def _ragged(out, kept, dtype, into=None):
     """The first kept[i] events of each ray of the engine's padded `out` (scratch: none
     of it is returned), flat, in `dtype` (`engine.ragged.gather`), and a copy of its
-    count. With `into` (five flat arrays), appended to them (`_grow`), which are then
-    returned."""
+    count. With `into` (a `_Growing` answer), appended to it instead (and None for
+    the arrays)."""
     from .engine.ragged import gather
 
     points, dirs, hits, events, count, faces = out
-    tails = None if into is None else _grow(into, int(kept.sum()))
+    tails = None if into is None else into.take(int(kept.sum()), len(kept))
     flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
-    flat = flat if into is None else into  # (the views of into's new rows go at return)
+    if into is not None:
+        return [None] * 4 + [count.copy(), None]  # (no view of into's rows kept)
     return [*flat[:4], count.copy(), flat[4]]
+
+
+class _Growing:
+    """The answer's five flat arrays (points, directions, hits, events, faces) for
+    `rays` rays, appended to chunk after chunk, with room kept ahead: an append
+    beyond the room reallocates, which may copy every array (the allocator cannot
+    always extend one where it lies) and leave a hole where it was. `done()` cuts
+    the arrays to the rows taken."""
+
+    def __init__(self, fields, rays):
+        self.fields, self.rays, self.used, self.seen = fields, rays, 0, 0
+
+    def take(self, rows, rays):
+        """Views of the next `rows` rows of each array: the events of `rays` more rays."""
+        need, self.seen = self.used + rows, self.seen + rays
+        have = len(self.fields[0])
+        if need > have:
+            # Room for the rays still to come at this many events a ray, and a quarter.
+            ahead = need / self.seen * (self.rays - self.seen)
+            _grow(self.fields, need - have + int(1.25 * ahead))
+        views = [f[self.used : need] for f in self.fields]
+        self.used = need
+        return views
+
+    def done(self):
+        """The arrays, cut to the rows taken (in place: no view of them remains)."""
+        for f in self.fields:
+            f.resize((self.used, *f.shape[1:]), refcheck=False)
+        return self.fields
 
 
 # The engine's padded output goes to scratch rows kept for reuse, chunk after chunk
@@ -1053,27 +1088,16 @@ def _one_ray_rows(rows):
 
 
 def _grow(flat, rows):
-    """Grow each array of `flat` in place by `rows` rows; returns views of the new rows.
+    """Grow each array of `flat` in place by `rows` rows (checked against the memory).
 
-    numpy's resize reallocates, which for a large array only maps more pages: no
-    copy of what it holds, no second copy alive. No view of the arrays may exist
-    then (refcheck=False skips numpy's check, which a list holding them would
-    fail): the views returned are a function's locals, gone when it returns."""
+    numpy's resize reallocates: a large mapped array only maps more pages, a smaller
+    one may be copied. No view of the arrays may exist then (refcheck=False skips
+    numpy's check, which a list holding them would fail)."""
     row = sum(f.itemsize * int(np.prod(f.shape[1:])) for f in flat)  # bytes a row
     _room(rows * row, f"the events of these rays ({len(flat[0]) + rows} in all)",
           (len(flat[0]) + rows) * row)  # fmt: skip
-    tails = []
     for f in flat:
-        n = len(f)
-        f.resize((n + rows, *f.shape[1:]), refcheck=False)
-        tails.append(f[n:])
-    return tails
-
-
-def _append(flat, rows):
-    """Grow `flat` in place by `rows` (`_grow`)."""
-    (tail,) = _grow([flat], len(rows))
-    tail[...] = rows
+        f.resize((len(f) + rows, *f.shape[1:]), refcheck=False)
 
 
 def _backend(backend):
