@@ -188,6 +188,61 @@ def test_bvh_splits_do_not_depend_on_the_meshs_scale(s):
     assert np.all(scaled.nodes_lo <= scaled.nodes_hi)
 
 
+def _split_inputs(q):
+    """`bvh.build`'s inputs to the split: the triangles' boxes and scaled boxes."""
+    lo, hi = np.minimum(np.minimum(q[0], q[1]), q[2]), np.maximum(np.maximum(q[0], q[1]), q[2])
+    base = lo.min(axis=0) / 2
+    e = int(np.frexp(float(np.max(hi / 2 - base)))[1])
+    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
+    return lo, hi, slo, shi, slo / 2 + shi / 2
+
+
+def _grid(k):
+    """k x k unit right triangles side by side in the plane z = 0 (equal boxes, ties)."""
+    x, y = np.meshgrid(np.arange(k, dtype=float), np.arange(k, dtype=float))
+    q1 = np.column_stack([x.ravel(), y.ravel(), np.zeros(k * k)])
+    return [q1, q1 + [1, 0, 0], q1 + [0, 1, 0]]
+
+
+@pytest.mark.skipif(not scalar.COMPILED, reason="numba is not installed")
+@pytest.mark.parametrize("case", ["soup 7", "soup 300", "soup 3000", "one centroid", "grid",
+                                  "tiny", "deep"])  # fmt: skip
+def test_the_compiled_build_is_the_numpy_build(case):
+    # The compiled split (meshes from BUILD_COMPILED faces) makes the numpy one's
+    # decisions in the same arithmetic: the same tree, node for node.
+    rng = np.random.default_rng(len(case))
+    if case.startswith("soup"):
+        vertices, f = _random_mesh(rng, int(case.split()[1]))
+        q = [vertices[f[:, k]] for k in range(3)]
+    elif case == "one centroid":  # no split by the bins: halving by count throughout
+        q = [np.zeros((50, 3)), np.tile([1.0, 0, 0], (50, 1)), np.tile([0, 1.0, 0], (50, 1))]
+    elif case == "grid":
+        q = _grid(30)
+    elif case == "tiny":
+        q = [x * 2.0**-1040 for x in _grid(12)]
+    else:  # centroids at 13**-i: the bins split one off at a time, past MAX_DEPTH
+        c = 13.0 ** -np.arange(150)[:, None] * [1.0, 1.0, 1.0]
+        q = [c, c + 1e-3 * np.array([1.0, 0, 0]) * c, c + 1e-3 * np.array([0, 1.0, 0]) * c]
+    inputs = _split_inputs(q)
+    numpy_tree = bvh._split_numpy(*inputs)
+    compiled_tree = bvh._split_compiled(*inputs)
+    for a, b in zip(numpy_tree, compiled_tree):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    assert len(numpy_tree[2]) == 2 * len(q[0]) - 1
+    if case == "deep":  # ... and then halving by count
+        assert _depth(numpy_tree[2]) > bvh.MAX_DEPTH
+
+
+def _depth(info):
+    """The depth of the deepest node of a tree's nodes_info (children after parents)."""
+    depth = np.zeros(len(info), dtype=int)
+    for k in range(len(info)):
+        if info[k, 1] == 0:
+            depth[k + 1] = depth[info[k, 0]] = depth[k] + 1
+    return depth.max()
+
+
 def _at_vertices(k, seed, count=300):
     """(mesh, o, d): rays aimed exactly at vertices shared by several faces, so that
     every face there is hit at the same exact t and rounding decides which t is
