@@ -108,10 +108,11 @@ def pack(groups, dtype):
         geom[np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH, 0] = roots[
             mesh_rows.astype(np.int64)
         ]
-        lo, hi, nodes, q1, q2, q3, face = tree.arrays()
+        lo, hi, nodes, q1, q2, q3, face, boxes = tree.arrays()
         normals, given = np.concatenate(normals), np.concatenate(given)
     else:  # never read: the loop meets no mesh
         lo = hi = q1 = q2 = q3 = normals = np.zeros((1, 3))
+        boxes = np.zeros((1, 12))
         nodes, face, given = (
             np.zeros((1, 3), np.int64),
             np.zeros(1, np.int64),
@@ -119,7 +120,8 @@ def pack(groups, dtype):
         )
     # Two arrays for the nine (`mesh_views` cuts them apart): each array passed into
     # compiled code costs a fixed time, which for one ray is much of the whole.
-    mesh_f = np.concatenate([lo, hi, q1, q2, q3, normals]).astype(np.float64)
+    mesh_f = np.concatenate([lo, hi, q1, q2, q3, normals, boxes.reshape(-1, 3)])
+    mesh_f = mesh_f.astype(np.float64)
     mesh_i = np.concatenate([nodes.ravel(), face, given]).astype(np.int64)
     meshes = (np.ascontiguousarray(mesh_f), mesh_i, len(lo), len(face))
     return geom.ravel(), np.array(info, dtype=np.int64).ravel(), meshes
@@ -128,13 +130,14 @@ def pack(groups, dtype):
 @jit
 def mesh_views(mesh_f, mesh_i, n_nodes, n_faces):
     """`pack`'s two mesh arrays cut into the BVH's, then the faces' normals and
-    numbers: (nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-    normals, given), views."""
+    numbers, then the BVH's child boxes: (nodes_lo, nodes_hi, nodes_info, tri_q1,
+    tri_q2, tri_q3, tri_face, normals, given, child_boxes), views."""
     n, f = n_nodes, n_faces
-    q = 2 * n
+    q, b = 2 * n, 2 * n + 4 * f
     return (mesh_f[:n], mesh_f[n:q], mesh_i[: 3 * n].reshape((n, 3)), mesh_f[q : q + f],
             mesh_f[q + f : q + 2 * f], mesh_f[q + 2 * f : q + 3 * f], mesh_i[3 * n : 3 * n + f],
-            mesh_f[q + 3 * f : q + 4 * f], mesh_i[3 * n + f : 3 * n + 2 * f])  # fmt: skip
+            mesh_f[q + 3 * f : b], mesh_i[3 * n + f : 3 * n + 2 * f],
+            mesh_f[b : b + 4 * n].reshape((n, 12)))  # fmt: skip
 
 
 @jit
@@ -172,7 +175,7 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
 def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent,
                 delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count,
                 nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face, normals,
-                given, faces):  # fmt: skip
+                given, faces, child_boxes):  # fmt: skip
     """Follow rays i0 to i1 - 1 of o, d (N, 3): ray i writes its events from row
     i * width of the outputs (width = 1 with keep_last, each event over the last,
     else max_bounces) and their number to count[i].
@@ -222,9 +225,9 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         side = _dot(dx, dy, dz, normals[c, 0], normals[c, 1], normals[c, 2], f32)
                         dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
                     t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
-                                            tri_face, method, ox, oy, oz, dx, dy, dz, best, skip,
-                                            f32, int(geom[g]), dlt, normals, off, p1x, p1y, p1z,
-                                            side, t_min, stack)  # fmt: skip
+                                            tri_face, child_boxes, method, ox, oy, oz, dx, dy, dz,
+                                            best, skip, f32, int(geom[g]), dlt, normals, off, p1x,
+                                            p1y, p1z, side, t_min, stack)  # fmt: skip
                     if t < best:
                         best, row, face = t, j, f
                     continue
@@ -351,7 +354,7 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
         trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
                     points, dirs, hits, events, count, m[0], m[1], m[2], m[3], m[4], m[5],
-                    m[6], m[7], m[8], faces)  # fmt: skip
+                    m[6], m[7], m[8], faces, m[9])  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
@@ -390,7 +393,7 @@ def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, ex
     trace_range(0, 1, o, d, geom, info, glass, 0, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, False, f32, xyz[:rows], xyz[rows:], ints[:rows], events,
                 count, m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
-                ints[rows:])  # fmt: skip
+                ints[rows:], m[9])  # fmt: skip
     return count[0]
 
 
