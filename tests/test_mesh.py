@@ -522,6 +522,28 @@ def test_scene_file_bad_mesh_files(tmp_path):
         assert "\n" not in str(e.value) and name in str(e.value)
 
 
+def test_a_mesh_file_has_its_own_size_limit_and_name_in_errors(tmp_path, monkeypatch):
+    # A mesh file may be far larger than a scene file (MAX_MESH_BYTES, not the 10 MiB
+    # of MAX_BYTES), and an error about it names a mesh file, not a scene file.
+    pytest.importorskip("trimesh")
+    from lesson.tracer import scenefile
+
+    obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n" + "# padding\n" * 40
+    (tmp_path / "t.obj").write_text(obj)
+    (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": "t.obj"})))
+    monkeypatch.setattr(scenefile, "MAX_BYTES", 300)  # the scene file fits, the mesh not
+    assert len(obj) > 300 and len((tmp_path / "s.json").read_text()) < 300
+    scene, p0, v0, _ = load_scene(str(tmp_path / "s.json"))
+    assert scene.trace(p0, v0).points.tolist() == [[0.2, 0.2, 0.0]]
+    monkeypatch.setattr(scenefile, "MAX_MESH_BYTES", 100)
+    with pytest.raises(SceneFileError, match=r"t\.obj: larger than 0 MiB, the limit for a mesh "
+                       r"file \(lesson\.tracer\.scenefile\.MAX_MESH_BYTES\)"):  # fmt: skip
+        load_scene(str(tmp_path / "s.json"))
+    (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": "gone.obj"})))
+    with pytest.raises(SceneFileError, match=r"gone\.obj: cannot read the mesh file \("):
+        load_scene(str(tmp_path / "s.json"))
+
+
 def test_draw():
     pytest.importorskip("matplotlib")
     import matplotlib

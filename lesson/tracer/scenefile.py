@@ -26,8 +26,9 @@ A mesh (`lesson.Mesh`, a mirror, or glass if it is a closed solid and has
 
 "faces" are lists of three integer indices into "vertices" (from 0). "file"
 (OBJ, STL, PLY or OFF, by its extension) is relative to the scene file's
-directory, read within the same size limit as the scene, and parsed by
-trimesh (the `mesh` extra; without it, a one-line error naming the extra). A
+directory, read up to `MAX_MESH_BYTES` (64 MiB: about 1e6 faces as OBJ
+text, 1.3e6 as binary STL), and parsed by trimesh (the `mesh` extra; without
+it, a one-line error naming the extra). A
 scene read from standard input cannot name files.
 
 What is accepted, and what is refused:
@@ -63,6 +64,9 @@ from .kinds import KINDS
 from .scene import MAX_BOUNCES, Scene  # MAX_BOUNCES: in the file or on the command line
 
 MAX_BYTES = 10 * 2**20  # the largest scene file read, in bytes (10 MiB)
+MAX_MESH_BYTES = 64 * 2**20  # ... and mesh file a scene names (64 MiB: some 1e6 faces)
+# What read_bytes reads, and the name of its limit in this module.
+_LIMITS = {"scene file": "MAX_BYTES", "mesh file": "MAX_MESH_BYTES"}
 MAX_DIGITS = 400  # an integer longer than this is "too large" (float64 ends at 309)
 FIFO_WAIT = 3.0  # seconds to wait for the first byte from a FIFO
 
@@ -113,65 +117,67 @@ def load_scene(path):
 # === Bytes: at most MAX_BYTES of them === #
 
 
-def read_bytes(path, name=None):
-    """The bytes of `path` ("-": standard input), refusing more than MAX_BYTES."""
+def read_bytes(path, name=None, what="scene file"):
+    """The bytes of `path` ("-": standard input), refusing more than MAX_BYTES (a
+    "mesh file": MAX_MESH_BYTES)."""
     name = display_name(path) if name is None else name
     try:
         if path == "-":
             stream = sys.stdin.buffer if sys.stdin is not None else None
             if stream is None:
                 raise SceneFileError(f"{name}: there is no standard input to read")
-            return _limited(stream.read, name)
+            return _limited(stream.read, name, what)
         if not isinstance(path, (str, bytes, os.PathLike)):  # a Traversable
             with path.open("rb") as f:
-                return _limited(f.read, name)
-        return _read_file(path, name)
+                return _limited(f.read, name, what)
+        return _read_file(path, name, what)
     except SceneFileError:
         raise
     except OSError as e:
         reason = e.strerror or str(e)
-        raise SceneFileError(f"{name}: cannot read the scene file ({reason})") from None
+        raise SceneFileError(f"{name}: cannot read the {what} ({reason})") from None
     except ValueError as e:  # an embedded NUL byte in the name, and the like
-        raise SceneFileError(f"{name}: cannot read the scene file ({e})") from None
+        raise SceneFileError(f"{name}: cannot read the {what} ({e})") from None
 
 
-def _read_file(path, name):
+def _read_file(path, name, what):
     if os.fspath(path) in ("", b""):
-        raise SceneFileError("'': cannot read the scene file (an empty file name)")
+        raise SceneFileError(f"'': cannot read the {what} (an empty file name)")
     # O_NONBLOCK: opening a FIFO must not wait for a writer (it is cleared below).
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     try:
         mode = os.fstat(fd).st_mode
         if stat.S_ISDIR(mode):
-            raise SceneFileError(f"{name}: cannot read the scene file (it is a directory)")
+            raise SceneFileError(f"{name}: cannot read the {what} (it is a directory)")
         if stat.S_ISFIFO(mode) and hasattr(select, "poll"):
             poll = select.poll()
             poll.register(fd, select.POLLIN)
             if not poll.poll(int(FIFO_WAIT * 1000)):
                 raise SceneFileError(
-                    f"{name}: cannot read the scene file (a FIFO that nothing "
+                    f"{name}: cannot read the {what} (a FIFO that nothing "
                     f"was written to in {FIFO_WAIT:g} s)"
                 )
         if getattr(os, "O_NONBLOCK", 0):
             os.set_blocking(fd, True)
         with os.fdopen(fd, "rb", closefd=False) as f:
-            return _limited(f.read, name)
+            return _limited(f.read, name, what)
     finally:
         os.close(fd)
 
 
-def _limited(read, name):
+def _limited(read, name, what):
+    limit = globals()[_LIMITS[what]]  # (looked up now: tests lower it)
     chunks, size = [], 0
-    while size <= MAX_BYTES:
-        chunk = read(min(2**20, MAX_BYTES + 1 - size))
+    while size <= limit:
+        chunk = read(min(2**20, limit + 1 - size))
         if not chunk:
             break
         chunks.append(chunk)
         size += len(chunk)
-    if size > MAX_BYTES:
+    if size > limit:
         raise SceneFileError(
-            f"{name}: larger than {MAX_BYTES // 2**20} MiB, the limit for a "
-            "scene file (lesson.tracer.scenefile.MAX_BYTES)"
+            f"{name}: larger than {limit // 2**20} MiB, the limit for a "
+            f"{what} (lesson.tracer.scenefile.{_LIMITS[what]})"
         )
     return b"".join(chunks)
 
@@ -505,7 +511,7 @@ def _mesh_file(value, where, base):
         ) from None
     path = base / value if hasattr(base, "joinpath") else os.path.join(base, value)
     label = f"{where}.file {display_name(value)}"
-    data = read_bytes(path, label)
+    data = read_bytes(path, label, "mesh file")
     import io
     import logging
 
