@@ -528,9 +528,9 @@ class Scene:
     def _flat(self, o, d, max_bounces, keep, wavelength, seed, start=0):
         """The `Paths` of rays o, d (numbered from `start`): traced chunk by chunk,
         each chunk's ragged arrays appended to the answer's, which grow in place
-        (`_grow`; the engine writes its chunks there itself), so that the peak is
-        the answer and one chunk: no list of parts joined at the end, whose freed
-        memory the allocator may keep."""
+        with room ahead (`_Growing`; the engine writes its chunks there itself), so
+        that the peak is the answer, its room and one chunk: no list of parts
+        joined at the end, whose freed memory the allocator may keep."""
         allocator.keep_freed()  # (once: freed answers' pages reused, not faulted in anew)
         if self.backend == "numba":
             width = 1 if keep == "last" else max(min(max_bounces, ENGINE_SLOTS), 1)
@@ -560,7 +560,7 @@ class Scene:
                 break
             for view, x in zip(grown.take(len(faces), len(o[part])), [*chunk, faces]):
                 view[...] = x
-            del chunk, faces
+            del chunk, faces, view  # (no view of the answer's arrays when they grow)
         points, dirs, hits, events, faces = fields if grown is None else grown.done()
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
@@ -1054,9 +1054,9 @@ EVENT_BYTES = 8 * 3 + 8 * 3 + 8 + 8 + 1
 def _room(nbytes, what, total=None):
     """MemoryError, saying what for, if `nbytes` of new arrays exceed the memory
     available (looked at once they, or the `total` they grow arrays to, reach
-    CHECKED_BYTES; where MEMINFO tells): rays trapped between mirrors keep every event, and an
-    allocation larger than the memory may be granted, the process then killed as
-    it writes to it."""
+    CHECKED_BYTES; where MEMINFO tells): rays trapped between mirrors keep every
+    event, and an allocation larger than the memory may be granted, the process
+    then killed as it writes to it."""
     if max(nbytes, total or 0) < CHECKED_BYTES:
         return
     try:

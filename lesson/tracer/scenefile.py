@@ -45,9 +45,10 @@ What is accepted, and what is refused:
   finite as a float64: 1e400 and an integer hundreds of digits long are "too
   large". Points and vectors are lists of exactly three numbers.
 - "max_bounces": an integer from 0 to `MAX_BOUNCES` (100000). A ray trapped
-  between two mirrors bounces until then: at the limit that is about 6.5 s and
-  140 MB of memory for `python -m lesson trace` (measured, two parallel planes
-  and a ray at right angles; Scene.trace keeps every event, about 1 kB each).
+  between two mirrors bounces until then: at the limit that is about 3 s and
+  200 MB of memory for `python -m lesson trace` with numba, 14 s and 130 MB
+  with the numpy backend (measured, two parallel planes and a ray nearly at
+  right angles; most of it the table of 100000 lines).
 """
 
 import json

@@ -1,8 +1,8 @@
 """A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
 
     bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                child_boxes, method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False,
-                root=0, ..., t_min=0.0, stack=None) -> (t, face)
+                child_boxes, method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face,
+                f32=False, root=0, ..., t_min=0.0, stack=None) -> (t, face)
 
 The nearest hit t_min < t < t_max of the ray o + t d among the triangles of the
 tree whose root node is `root`, and its face; (inf, -1) for none. `skip_face`
@@ -135,8 +135,8 @@ def pack(trees):
         roots.append(node0)
         node0 += len(t.nodes_info)
         tri0 += len(t.tri_face)
-    cat = [np.concatenate([getattr(t, name) for t in trees]) for name in
-           ("nodes_lo", "nodes_hi", "tri_q1", "tri_q2", "tri_q3", "tri_face", "child_boxes")]  # fmt: skip
+    names = ("nodes_lo", "nodes_hi", "tri_q1", "tri_q2", "tri_q3", "tri_face", "child_boxes")
+    cat = [np.concatenate([getattr(t, name) for t in trees]) for name in names]
     packed = BVH(cat[0], cat[1], np.concatenate(infos), *cat[2:])
     return packed, np.array(roots, dtype=np.int64)
 

@@ -118,7 +118,7 @@ def pack(groups, dtype):
             np.zeros(1, np.int64),
             np.zeros(1, np.int64),
         )
-    # Two arrays for the nine (`mesh_views` cuts them apart): each array passed into
+    # Two arrays for the ten (`mesh_views` cuts them apart): each array passed into
     # compiled code costs a fixed time, which for one ray is much of the whole.
     mesh_f = np.concatenate([lo, hi, q1, q2, q3, normals, boxes.reshape(-1, 3)])
     mesh_f = mesh_f.astype(np.float64)
