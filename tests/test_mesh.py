@@ -188,15 +188,6 @@ def test_bvh_splits_do_not_depend_on_the_meshs_scale(s):
     assert np.all(scaled.nodes_lo <= scaled.nodes_hi)
 
 
-def _split_inputs(q):
-    """`bvh.build`'s inputs to the split: the triangles' boxes and scaled boxes."""
-    lo, hi = np.minimum(np.minimum(q[0], q[1]), q[2]), np.maximum(np.maximum(q[0], q[1]), q[2])
-    base = lo.min(axis=0) / 2
-    e = int(np.frexp(float(np.max(hi / 2 - base)))[1])
-    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
-    return lo, hi, slo, shi, slo / 2 + shi / 2
-
-
 def _grid(k):
     """k x k unit right triangles side by side in the plane z = 0 (equal boxes, ties)."""
     x, y = np.meshgrid(np.arange(k, dtype=float), np.arange(k, dtype=float))
@@ -223,7 +214,7 @@ def test_the_compiled_build_is_the_numpy_build(case):
     else:  # centroids at 13**-i: the bins split one off at a time, past MAX_DEPTH
         c = 13.0 ** -np.arange(150)[:, None] * [1.0, 1.0, 1.0]
         q = [c, c + 1e-3 * np.array([1.0, 0, 0]) * c, c + 1e-3 * np.array([0, 1.0, 0]) * c]
-    inputs = _split_inputs(q)
+    inputs = bvh._boxes(*(np.ascontiguousarray(x, dtype=np.float64) for x in q))
     numpy_tree = bvh._split_numpy(*inputs)
     compiled_tree = bvh._split_compiled(*inputs)
     for a, b in zip(numpy_tree, compiled_tree):

@@ -541,8 +541,7 @@ class Scene:
             trace = self._numpy_chunk
         per_ray = np.ndim(wavelength) > 0
         # points, directions, hits, events, faces; and the count per ray.
-        fields = [np.empty((0, 3), o.dtype), np.empty((0, 3), o.dtype),
-                  np.empty(0, int), np.empty(0, np.int8), np.empty(0, int)]  # fmt: skip
+        fields = _event_arrays(0, o.dtype)
         count = np.zeros(len(o), dtype=int)
         grown = _Growing(fields, len(o)) if len(o) > size else None
         for a in range(0, len(o), size):
@@ -571,8 +570,7 @@ class Scene:
         steps = self._run(o, d, max_bounces, glass, ids, seed)
         count = np.zeros(len(o), dtype=int)
         if keep == "last":  # each ray's latest event over the one before: one row a ray
-            points, dirs = np.empty((len(o), 3), o.dtype), np.empty((len(o), 3), o.dtype)
-            hits, events, faces = (np.empty(len(o), t) for t in (int, np.int8, int))
+            points, dirs, hits, events, faces = _event_arrays(len(o), o.dtype)
             for idx, p, v, obj, ev, face in steps:
                 points[idx], dirs[idx], hits[idx], events[idx], faces[idx] = p, v, obj, ev, face
                 count[idx] += 1
@@ -587,12 +585,7 @@ class Scene:
                 _room(2 * held * EVENT_BYTES, f"the events of {len(o)} rays")
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
         total = int(count.sum())
-        _room(total * EVENT_BYTES, f"the events of {len(o)} rays")
-        points = np.empty((total, 3), dtype=o.dtype)
-        dirs = np.empty((total, 3), dtype=o.dtype)
-        hits = np.empty(total, dtype=int)
-        events = np.empty(total, dtype=np.int8)
-        faces = np.empty(total, dtype=int)
+        points, dirs, hits, events, faces = _event_arrays(total, o.dtype, f"{len(o)} rays")
         for k, (idx, p, v, obj, ev, face) in enumerate(records):
             at = start[idx] + k
             points[at], dirs[at], hits[at], events[at], faces[at] = p, v, obj, ev, face
@@ -696,9 +689,7 @@ class Scene:
         if into is not None:
             flat = into.take(total, len(o))
         else:
-            _room(total * EVENT_BYTES, f"the events of {len(o)} rays")
-            flat = [np.empty((total, 3), dtype), np.empty((total, 3), dtype),
-                    np.empty(total, int), np.empty(total, np.int8), np.empty(total, int)]  # fmt: skip
+            flat = _event_arrays(total, dtype, f"{len(o)} rays")
         for out, rays, w in passes:
             again = (out[4] == w) & (w < max_bounces)
             gather(*out[:4], out[5], np.where(again, 0, out[4]), dtype, flat, start[rays])
@@ -764,12 +755,11 @@ class Scene:
             k = trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min,
                           extent, delta_f, gamma, min(max_bounces, rows), xyz, ints, events,
                           *meshes)  # fmt: skip
-            if k == rows < max_bounces:
-                rows = min(max_bounces, rows * GROWTH)
-                if spare is not None:
-                    spare.append(out)
-                continue
-            break
+            if k < rows or rows >= max_bounces:
+                break
+            rows = min(max_bounces, rows * GROWTH)
+            if spare is not None:
+                spare.append(out)
         # Copies of the first k rows: a Path holds its events alone, and the rows go
         # back to the spares.
         points, dirs = xyz[:k].astype(p0.dtype), xyz[rows : rows + k].astype(p0.dtype)
@@ -1036,10 +1026,22 @@ def _scratch_take():
 
 def _engine_rows(rows, rays):
     """New event rows and counts for `Scene._engine_run` (as `_scratch_take` gives them)."""
-    _room(rows * EVENT_BYTES, f"{rays} rays with room for {rows // max(rays, 1)} events each")
-    return (np.empty((rows, 3)), np.empty((rows, 3)), np.empty(rows, dtype=int),
-            np.empty(rows, dtype=np.int8), np.empty(rows, dtype=int),
-            np.empty(rays, dtype=int))  # fmt: skip
+    what = f"{rays} rays with room for {rows // max(rays, 1)} events each"
+    return (*_event_arrays(rows, np.float64, what), np.empty(rays, dtype=int))
+
+
+def _event_arrays(rows, dtype, what=None):
+    """[points, directions (rows, 3) in `dtype`, hits, events (int8), faces (rows,)],
+    new; with `what` (the rays they are for), checked against the memory first."""
+    if what is not None:
+        _room(rows * EVENT_BYTES, f"the events of {what}")
+    return [
+        np.empty((rows, 3), dtype),
+        np.empty((rows, 3), dtype),
+        np.empty(rows, dtype=int),
+        np.empty(rows, dtype=np.int8),
+        np.empty(rows, dtype=int),
+    ]
 
 
 def _scratch_give(scratch):

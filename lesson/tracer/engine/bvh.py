@@ -144,16 +144,7 @@ def pack(trees):
 def build(q1, q2, q3):
     """The BVH of the triangles q1 q2 q3 (F, 3) each (float64)."""
     q1, q2, q3 = (np.ascontiguousarray(q, dtype=np.float64) for q in (q1, q2, q3))
-    lo = np.minimum(np.minimum(q1, q2), q3)
-    hi = np.maximum(np.maximum(q1, q2), q3)
-    # The split decisions on the boxes moved and scaled by a power of two to the root
-    # box's [0, 1]: a mesh's areas at 1e200 would overflow, at 1e-200 underflow to 0
-    # (the nodes' boxes themselves are the exact ones). Halves: no difference overflows.
-    base = lo.min(axis=0) / 2
-    span = float(np.max(hi / 2 - base))
-    e = int(np.frexp(span)[1]) if 0 < span < np.inf else 0
-    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
-    centroid = slo / 2 + shi / 2
+    lo, hi, slo, shi, centroid = _boxes(q1, q2, q3)
     # Compiled, a mesh of 1e5 faces builds in 0.13 s; as numpy, node by node, in 7.9 s
     # (the same tree: tests/test_mesh.py compares them). Below BUILD_COMPILED faces numpy
     # takes a few tenths of a second at most, and the compiled build is not loaded.
@@ -161,6 +152,20 @@ def build(q1, q2, q3):
     nodes_lo, nodes_hi, nodes_info, order = split(lo, hi, slo, shi, centroid)
     return BVH(nodes_lo, nodes_hi, nodes_info, q1[order].copy(), q2[order].copy(),
                q3[order].copy(), order, child_boxes(nodes_lo, nodes_hi, nodes_info))  # fmt: skip
+
+
+def _boxes(q1, q2, q3):
+    """(lo, hi, slo, shi, centroid): the triangles' boxes (F, 3), and the same boxes
+    moved and scaled by a power of two to the root box's [0, 1] with their centroids,
+    on which the splits are decided: a mesh's areas at 1e200 would overflow, at
+    1e-200 underflow to 0 (the nodes' boxes themselves are the exact ones)."""
+    lo = np.minimum(np.minimum(q1, q2), q3)
+    hi = np.maximum(np.maximum(q1, q2), q3)
+    base = lo.min(axis=0) / 2  # halves: no difference overflows
+    span = float(np.max(hi / 2 - base))
+    e = int(np.frexp(span)[1]) if 0 < span < np.inf else 0
+    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
+    return lo, hi, slo, shi, slo / 2 + shi / 2
 
 
 def child_boxes(nodes_lo, nodes_hi, nodes_info):
@@ -367,31 +372,34 @@ def _slab(lo, hi, o, inv, t0, t1, widen):
 
 
 @jit
-def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
-    """The entry t of the ray into node k's box, or inf if it misses it before t_far."""
+def _entry(lx, ly, lz, hx, hy, hz, ox, oy, oz, ix, iy, iz, t_far, widen):
+    """The entry t of the ray into the box from l to h, or inf if it misses it before t_far."""
     t0, t1 = 0.0, t_far
-    # float(): in plain Python the box's numbers would be numpy scalars, whose
-    # 0 * inf warns; Python floats (and compiled code) give a quiet NaN.
-    t0, t1 = _slab(float(nodes_lo[k, 0]), float(nodes_hi[k, 0]), ox, ix, t0, t1, widen)
-    t0, t1 = _slab(float(nodes_lo[k, 1]), float(nodes_hi[k, 1]), oy, iy, t0, t1, widen)
-    t0, t1 = _slab(float(nodes_lo[k, 2]), float(nodes_hi[k, 2]), oz, iz, t0, t1, widen)
+    t0, t1 = _slab(lx, hx, ox, ix, t0, t1, widen)
+    t0, t1 = _slab(ly, hy, oy, iy, t0, t1, widen)
+    t0, t1 = _slab(lz, hz, oz, iz, t0, t1, widen)
     if t0 <= t1:
         return t0
     return INF
+
+
+# float(): in plain Python the boxes' numbers would be numpy scalars, whose 0 * inf
+# warns; Python floats (and compiled code) give a quiet NaN.
+@jit
+def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
+    """`_entry` of node k's box."""
+    return _entry(float(nodes_lo[k, 0]), float(nodes_lo[k, 1]), float(nodes_lo[k, 2]),
+                  float(nodes_hi[k, 0]), float(nodes_hi[k, 1]), float(nodes_hi[k, 2]),
+                  ox, oy, oz, ix, iy, iz, t_far, widen)  # fmt: skip
 
 
 @jit
 def _child_box(child_boxes, k, c, ox, oy, oz, ix, iy, iz, t_far, widen):
-    """`_box` of node k's child c (0 left, 6 right) from the boxes kept in node k."""
-    t0, t1 = 0.0, t_far
-    t0, t1 = _slab(float(child_boxes[k, c]), float(child_boxes[k, c + 3]), ox, ix, t0, t1, widen)
-    t0, t1 = _slab(float(child_boxes[k, c + 1]), float(child_boxes[k, c + 4]), oy, iy, t0, t1,
-                   widen)  # fmt: skip
-    t0, t1 = _slab(float(child_boxes[k, c + 2]), float(child_boxes[k, c + 5]), oz, iz, t0, t1,
-                   widen)  # fmt: skip
-    if t0 <= t1:
-        return t0
-    return INF
+    """`_entry` of node k's child c (0 left, 6 right), from the boxes kept in node k."""
+    return _entry(float(child_boxes[k, c]), float(child_boxes[k, c + 1]),
+                  float(child_boxes[k, c + 2]), float(child_boxes[k, c + 3]),
+                  float(child_boxes[k, c + 4]), float(child_boxes[k, c + 5]),
+                  ox, oy, oz, ix, iy, iz, t_far, widen)  # fmt: skip
 
 
 @jit
