@@ -108,20 +108,33 @@ def one_ray(p0, v0):
 
 
 def plain_ray(p0, v0):
-    """((p0, v0), floats) of one plain float64 ray, or None for any other input.
+    """((p0, v0), floats) of one plain float64 ray, or None for any other input:
+    `plain_floats` with p0 and v0 as arrays too.
+
+    >>> (p0, v0), floats = plain_ray([0, 0, 1], [0, 3, 4])
+    >>> v0.tolist(), floats[3:]
+    ([0.0, 0.6, 0.8], (0.0, 0.6, 0.8))
+    """
+    floats = plain_floats(p0, v0)
+    if floats is None:
+        return None
+    return (np.array(floats[:3]), np.array(floats[3:])), floats
+
+
+def plain_floats(p0, v0):
+    """(p0x, p0y, p0z, v0x, v0y, v0z) of one plain float64 ray, v0 unit, as
+    Python floats; None for any other input.
 
     The shortcut of `vectors` and `directions` for the common single ray: p0 and
     v0 each a list or tuple of three Python floats or ints (|int| <= 2**53), or
     a float64 array of shape (3,) (v0 also float32: it becomes float64 exactly).
     They are checked and v0 scaled to unit length on Python floats, with the
     arithmetic of `directions` in the same order (IEEE float64 either way, so
-    the same bits). `floats` is (p0x, p0y, p0z, v0x, v0y, v0z). Anything else,
-    bad input included, gives None: the caller then takes the general way,
-    which raises its own error for it.
+    the same bits). Anything else, bad input included, gives None: the caller
+    then takes the general way, which raises its own error for it.
 
-    >>> (p0, v0), floats = plain_ray([0, 0, 1], [0, 3, 4])
-    >>> v0.tolist(), floats[3:]
-    ([0.0, 0.6, 0.8], (0.0, 0.6, 0.8))
+    >>> plain_floats((0, 0, 1), [0, 0, -2.0])
+    (0.0, 0.0, 1.0, 0.0, 0.0, -1.0)
     """
     p = _plain3(p0, False)
     v = _plain3(v0, True) if p is not None else None
@@ -134,13 +147,12 @@ def plain_ray(p0, v0):
         return None
     x, y, z = x / big, y / big, z / big
     s = math.sqrt(x * x + y * y + z * z)
-    x, y, z = x / s, y / s, z / s
-    return (np.array(p), np.array((x, y, z))), (*p, x, y, z)
+    return (*p, x / s, y / s, z / s)
 
 
 def _plain3(value, float32):
     """The three finite components of a plain vector as Python floats, else None
-    (see `plain_ray`; `float32`: a float32 array of shape (3,) is plain too)."""
+    (see `plain_floats`; `float32`: a float32 array of shape (3,) is plain too)."""
     kind = type(value)
     if kind is np.ndarray:
         if value.shape != (3,) or not (
@@ -150,12 +162,16 @@ def _plain3(value, float32):
         x, y, z = value.tolist()
     elif (kind is list or kind is tuple) and len(value) == 3:
         x, y, z = value
+        tx, ty, tz = type(x), type(y), type(z)
         # Exactly float or int: not bool, nor numpy's scalars (their own dtypes).
-        if not (type(x) is float and type(y) is float and type(z) is float):
-            for c in value:
-                exact = type(c) is int and -EXACT_INT <= c <= EXACT_INT
-                if type(c) is not float and not exact:
-                    return None
+        # (Written out: a loop over the components took a third of a traced ray.)
+        if not (tx is float and ty is float and tz is float):
+            if not (
+                (tx is float or tx is int and abs(x) <= EXACT_INT)
+                and (ty is float or ty is int and abs(y) <= EXACT_INT)
+                and (tz is float or tz is int and abs(z) <= EXACT_INT)
+            ):
+                return None
             x, y, z = float(x), float(y), float(z)
     else:
         return None

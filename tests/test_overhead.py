@@ -1,6 +1,6 @@
 """The shortcuts around the tracer give what the general way gives, bit for bit.
 
-(a) `Scene.trace` on a plain ray (`_validate.plain_ray`: three Python numbers,
+(a) `Scene.trace` on a plain ray (`_validate.plain_floats`: three Python numbers,
     or a float64 array of shape (3,)) against the same call with the shortcut
     turned off: the same Path, and on bad input the same error and message.
 (b) The compiled check of many rays (`engine.rays.checked`) against
@@ -40,7 +40,7 @@ def exercise4(backend):
 
 def general(monkeypatch):
     """Turn the plain-ray shortcut off (for the rest of the test)."""
-    monkeypatch.setattr(_validate, "plain_ray", lambda p0, v0: None)
+    monkeypatch.setattr(_validate, "plain_floats", lambda p0, v0: None)
 
 
 def assert_same_path(a, b):
@@ -145,8 +145,15 @@ def test_spare_rows_are_not_shared_between_paths():
     two = scene.trace(p0, [1.0, 1.0, 5.1], max_bounces)
     assert len(one) == len(two) == 4 and not np.array_equal(two.points, points)
     assert np.array_equal(one.points, points)  # not overwritten by the second ray
-    for a, b in zip((one.points, one.directions, one.hits), (two.points, two.directions, two.hits)):
-        assert not np.shares_memory(a, b)
+    names = ("p0", "v0", "points", "directions", "hits", "faces")
+    for name in names:
+        assert not np.shares_memory(getattr(one, name), getattr(two, name)), name
+    # The tracer lays the rows out for one copy (p0, v0, points, directions in one
+    # array): each field still holds exactly its own rows.
+    assert one.p0.tolist() == [float(x) for x in p0] and not np.array_equal(one.v0, two.v0)
+    none = scene.trace(p0, -np.asarray(v0, float), max_bounces)  # it meets nothing
+    assert len(none) == 0 and none.points.shape == none.directions.shape == (0, 3)
+    assert none.hits.shape == none.faces.shape == (0,) and none.v0.tolist() == (-one.v0).tolist()
 
 
 # === (b) The compiled check of many rays === #

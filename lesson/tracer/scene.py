@@ -115,6 +115,7 @@ CHECKED_BYTES = 1 << 28
 MEMINFO = "/proc/meminfo"  # where Linux tells the memory available
 # `trace` keeps spare output rows for one ray up to this many bounces (a few kB).
 SPARE_ROWS = 256
+FLOAT64 = np.dtype(np.float64)
 # delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
 # largest coordinate than the error of any p1 or plane distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
@@ -395,6 +396,7 @@ class Scene:
         self._reflectivity = np.array([float(obj.reflectivity) for obj in self.objects] + [np.nan])
         self.extent = max([obj.extent() for obj in self.objects], default=0.0)
         self._packed = {}
+        self._one_ray = {}  # dtype -> the one-ray tracer and its arguments (_engine_path)
         self._spare = {}  # rows -> spare output rows of one traced ray (_engine_path)
         # A kind the compiled tracer does not know (engine_id None) is traced by
         # numpy under backend="auto".
@@ -423,20 +425,26 @@ class Scene:
         >>> scene.trace([0, 0, -5], [0, 0, 1], fresnel="sample", seed=1).events
         ('refract', 'refract')
         """
-        (p0, v0), floats = _one_ray(p0, v0, "trace_many")
+        floats = _validate.plain_floats(p0, v0)  # (the usual case: no arrays made)
+        if floats is None:
+            p0, v0 = _one_ray(p0, v0, "trace_many")
+            dtype, floats = p0.dtype, (*p0.tolist(), *v0.tolist())
+        else:
+            dtype = FLOAT64
         max_bounces = _bounces(max_bounces)
         wavelength = _wavelengths(wavelength, 1)
         seed = _seed(fresnel, seed)
-        glass = self._glass_rows(wavelength)[0] if self._dispersive else self._fixed
         if self.backend == "numba" or not _numba_available():
             # One ray through the scalar kernels: compiled, or (without numba)
             # as plain Python, which for one ray beats a pass of numpy arrays.
-            if glass is self._fixed:  # the scene's own row, contiguous float64
-                return self._engine_path(p0, v0, max_bounces, glass, seed, self._fixed_light,
-                                         floats)  # fmt: skip
+            if not self._dispersive:
+                return self._engine_path(floats, dtype, max_bounces, self._fixed, seed,
+                                         self._fixed_light)  # fmt: skip
+            glass = self._glass_rows(wavelength)[0]  # (a new row: contiguous)
             light = functools.partial(self._light, glass=glass)
-            return self._engine_one(p0, v0, max_bounces, glass, seed, light, floats)
-        return self._flat(p0[None], v0[None], max_bounces, "all", wavelength, seed).path(0)
+            return self._engine_path(floats, dtype, max_bounces, glass, seed, light)
+        p0, v0 = np.array([floats[:3]], dtype), np.array([floats[3:]], dtype)
+        return self._flat(p0, v0, max_bounces, "all", wavelength, seed).path(0)
 
     def trace_many(self, origins, directions, max_bounces=100, keep="all", wavelength=None,
                    fresnel="refract", seed=None):  # fmt: skip
@@ -492,7 +500,7 @@ class Scene:
         """
         from .tree import grow
 
-        (p0, v0), _ = _one_ray(p0, v0, "trace_many")
+        p0, v0 = _one_ray(p0, v0, "trace_many")
         max_depth = _count(max_depth, "max_depth")
         min_power = _validate.real_array(min_power, "min_power", np.float64, "a number in (0, 1]")
         if min_power.ndim or not 0 < min_power <= 1:
@@ -721,28 +729,36 @@ class Scene:
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 
-    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None, floats=None):
-        """The `Path` of one ray (ray number 0 in the draws of sampled splitting),
-        `glass_row` (M + 1,) its objects' indices, by the engine: compiled, or
-        plain Python without numba. `floats`: p0 and v0 as six Python floats
-        (`_validate.plain_ray`), if the caller has them."""
+    def _one_ray_tracer(self, dtype):
+        """(trace_one, the packed scene for it, whether it is plain Python) for
+        one ray of `dtype`, kept in `_one_ray`."""
+        python = self.backend != "numba"
+        tracer, *packed, meshes = self._engine_args(dtype, python)
+        self._one_ray[dtype] = tracer.trace_one(dtype == np.float32), (*packed, *meshes), python
+        return self._one_ray[dtype]
+
+    def _engine_one(self, p0, v0, max_bounces, glass_row, seed, light=None):
+        """The `Path` of one ray p0, v0 (arrays (3,), v0 unit; ray number 0 in the
+        draws of sampled splitting), `glass_row` (M + 1,) its objects' indices, by
+        the engine: compiled, or plain Python without numba."""
         glass = np.ascontiguousarray(glass_row, dtype=np.float64)
         if glass.shape != (len(self.objects) + 1,):
             raise ValueError(f"glass_row must be ({len(self.objects) + 1},), got {glass.shape}")
-        return self._engine_path(p0, v0, max_bounces, glass, int(seed), light, floats)
+        floats = (*p0.tolist(), *v0.tolist())
+        return self._engine_path(floats, p0.dtype, max_bounces, glass, int(seed), light)
 
-    def _engine_path(self, p0, v0, max_bounces, glass, seed, light, floats):
-        """`_engine_one` for arguments known good: glass (M + 1,) contiguous float64,
-        seed an int."""
-        python = self.backend != "numba"
-        (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
-         meshes) = self._engine_args(p0.dtype, python)  # fmt: skip
-        ox, oy, oz, dx, dy, dz = floats or (*p0.tolist(), *v0.tolist())
-        trace_one = tracer.trace_one(p0.dtype == np.float32)
-        glass = glass.tolist() if python else glass
+    def _engine_path(self, floats, dtype, max_bounces, glass, seed, light):
+        """`_engine_one` for arguments known good: the ray as six Python floats
+        (p0 then v0) exact in `dtype`, glass (M + 1,) contiguous float64, seed an int."""
+        try:  # (every step here counts: the kernel itself takes a third of the call)
+            trace_one, packed, python = self._one_ray[dtype]
+        except KeyError:
+            trace_one, packed, python = self._one_ray_tracer(dtype)
+        if python:
+            glass = glass.tolist()
         # Room for SPARE_ROWS events at first; a ray that fills it is traced again with
         # GROWTH times as much, up to max_bounces (rows for the events it has).
-        rows = max(min(max_bounces, SPARE_ROWS), 1)
+        rows = SPARE_ROWS if max_bounces > SPARE_ROWS else max_bounces or 1
         while True:
             # The output rows, taken from the scene's spare ones if it has some (list.pop
             # and append are atomic: no two threads get the same), else new.
@@ -752,24 +768,24 @@ class Scene:
             except (AttributeError, IndexError):  # none kept for these rows, or all in use
                 out = _one_ray_rows(rows)  # (at most MAX_BOUNCES: 6.5 MB)
             xyz, ints, events = out
-            k = trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min,
-                          extent, delta_f, gamma, min(max_bounces, rows), xyz, ints, events,
-                          *meshes)  # fmt: skip
+            k = trace_one(*floats, glass, seed, max_bounces if max_bounces < rows else rows,
+                          xyz, ints, events, *packed)  # fmt: skip
             if k < rows or rows >= max_bounces:
                 break
             rows = min(max_bounces, rows * GROWTH)
             if spare is not None:
                 spare.append(out)
-        # Copies of the first k rows: a Path holds its events alone, and the rows go
-        # back to the spares.
-        points, dirs = xyz[:k].astype(p0.dtype), xyz[rows : rows + k].astype(p0.dtype)
-        hits, faces = ints[:k].copy(), ints[rows : rows + k].copy()
+        # One copy of each array, its rows laid out by the tracer (p0, v0, the points,
+        # the directions; the hits, the faces): a Path holds its events alone, as views
+        # of its own two arrays, and the rows go back to the spares.
+        a = xyz[: 2 + 2 * k].copy() if dtype == FLOAT64 else xyz[: 2 + 2 * k].astype(dtype)
+        b = ints[: 2 * k].copy()
         names = _event_names(events.tobytes()[:k])
         if spare is not None:
             spare.append(out)
         elif rows <= SPARE_ROWS:
             self._spare[rows] = [out]
-        return Path(p0, v0, points, dirs, hits, names, faces, light)
+        return Path(a[0], a[1], a[2 : 2 + k], a[2 + k :], b[:k], names, b[k:], light)
 
     # === The tracer: every ray in lockstep, the finished ones dropped === #
 
@@ -1084,9 +1100,10 @@ def _event_names(codes):
 
 
 def _one_ray_rows(rows):
-    """Output rows for one ray (`engine.tracer.trace_one`): the points then the
-    directions (2 rows, 3), the hits then the faces (2 rows,), the events (rows,)."""
-    return np.empty((2 * rows, 3)), np.empty(2 * rows, dtype=int), np.empty(rows, dtype=np.int8)
+    """Output rows for one ray (`engine.tracer.trace_one`): p0, v0, the points and
+    the directions (2 + 2 rows, 3), the hits then the faces (2 rows,), the events (rows,)."""
+    xyz, ints = np.empty((2 + 2 * rows, 3)), np.empty(2 * rows, dtype=int)
+    return xyz, ints, np.empty(rows, dtype=np.int8)
 
 
 def _grow(flat, rows):
@@ -1156,11 +1173,10 @@ def _count(value, name):
 
 
 def _one_ray(p0, v0, many):
-    """((p0, v0), floats): one ray checked, v0 unit; `floats` its six components
-    as Python floats when it came plain (`_validate.plain_ray`), else None."""
+    """(p0, v0): one ray checked, v0 unit."""
     ray = _validate.plain_ray(p0, v0)
     if ray is not None:
-        return ray
+        return ray[0]
     p0 = _validate.vectors(p0, "p0")
     v0 = _validate.directions(v0, "v0", dtype=p0.dtype)
     if p0.shape != (3,) or v0.shape != (3,):
@@ -1169,7 +1185,7 @@ def _one_ray(p0, v0, many):
             f"p0 and v0 must each have shape (3,), got {p0.shape} and {v0.shape}; "
             f"use {many} for arrays of rays"
         )
-    return (p0, v0), None
+    return p0, v0
 
 
 def _wavelengths(wavelength, n):

@@ -378,40 +378,46 @@ def _trace_rays32(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, exte
 
 
 @jit
-def _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent, delta_f,
-               gamma, max_bounces, f32, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+def _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, events, f32, geom,
+               info, spawn, t_min, extent, delta_f, gamma, mesh_f, mesh_i, n_nodes,
                n_faces):  # fmt: skip
     literally(f32)
     # One ray: number 0 in the draws, `glass` its row of indices. Its outputs come
-    # in two arrays (the points then the directions, the hits then the faces).
+    # laid out for one copy of each array: xyz (2 + 2 rows, 3) holds p0 and v0 (the
+    # ray's o and d), then the points, then the directions; ints (2 rows,) the hits,
+    # then the faces; the k events' directions and faces are moved down at the end
+    # to follow the points and the hits.
     rows = len(events)
-    o, d = np.empty((1, 3)), np.empty((1, 3))
-    o[0, 0], o[0, 1], o[0, 2] = ox, oy, oz
-    d[0, 0], d[0, 1], d[0, 2] = dx, dy, dz
+    xyz[0, 0], xyz[0, 1], xyz[0, 2] = ox, oy, oz
+    xyz[1, 0], xyz[1, 1], xyz[1, 2] = dx, dy, dz
     ids, count = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
     m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
-    trace_range(0, 1, o, d, geom, info, glass, 0, ids, seed, spawn, t_min, extent, delta_f,
-                gamma, max_bounces, False, f32, xyz[:rows], xyz[rows:], ints[:rows], events,
-                count, m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
-                ints[rows:], m[9])  # fmt: skip
-    return count[0]
+    trace_range(0, 1, xyz[0:1], xyz[1:2], geom, info, glass, 0, ids, seed, spawn, t_min,
+                extent, delta_f, gamma, max_bounces, False, f32, xyz[2 : 2 + rows],
+                xyz[2 + rows :], ints[:rows], events, count, m[0], m[1], m[2], m[3], m[4],
+                m[5], m[6], m[7], m[8], ints[rows:], m[9])  # fmt: skip
+    k = count[0]
+    for e in range(k):  # (row 2 + k + e is never behind row 2 + rows + e: no overlap lost)
+        xyz[2 + k + e, 0], xyz[2 + k + e, 1] = xyz[2 + rows + e, 0], xyz[2 + rows + e, 1]
+        xyz[2 + k + e, 2], ints[k + e] = xyz[2 + rows + e, 2], ints[rows + e]
+    return k
 
 
 @jit
-def _trace_one64(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                 delta_f, gamma, max_bounces, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+def _trace_one64(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, events, geom, info,
+                 spawn, t_min, extent, delta_f, gamma, mesh_f, mesh_i, n_nodes,
                  n_faces):  # fmt: skip
-    return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                      delta_f, gamma, max_bounces, False, xyz, ints, events, mesh_f, mesh_i,
+    return _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, events,
+                      False, geom, info, spawn, t_min, extent, delta_f, gamma, mesh_f, mesh_i,
                       n_nodes, n_faces)  # fmt: skip
 
 
 @jit
-def _trace_one32(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                 delta_f, gamma, max_bounces, xyz, ints, events, mesh_f, mesh_i, n_nodes,
+def _trace_one32(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, events, geom, info,
+                 spawn, t_min, extent, delta_f, gamma, mesh_f, mesh_i, n_nodes,
                  n_faces):  # fmt: skip
-    return _trace_one(ox, oy, oz, dx, dy, dz, geom, info, glass, seed, spawn, t_min, extent,
-                      delta_f, gamma, max_bounces, True, xyz, ints, events, mesh_f, mesh_i,
+    return _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, events,
+                      True, geom, info, spawn, t_min, extent, delta_f, gamma, mesh_f, mesh_i,
                       n_nodes, n_faces)  # fmt: skip
 
 
@@ -421,7 +427,8 @@ def trace_rays(f32):
 
 
 def trace_one(f32):
-    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64:
-    its outputs xyz (2 rows, 3) (points, then directions), ints (2 rows,) (hits, then
-    faces) and events (rows,)."""
+    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64,
+    called with the ray (ox, oy, oz, dx, dy, dz), its glass row, seed and max_bounces,
+    its outputs and then the packed scene (the same for every ray, last). Its outputs xyz (2 + 2 rows, 3) (p0 and v0, then the k points, then the k
+    directions), ints (2 rows,) (the k hits, then the k faces) and events (rows,)."""
     return _trace_one32 if f32 else _trace_one64
