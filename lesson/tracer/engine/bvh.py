@@ -17,22 +17,21 @@ starting at node roots[j].
 loops it over rays. Both numba-compiled when numba is present (see
 `lesson.tracer.engine.triangle`), else plain Python.
 
-Layout (`build(q1, q2, q3)` returns a `BVH` with these arrays):
+Layout (`build(q1, q2, q3)` returns a `BVH` with these arrays): a tree of up to
+four children a node (a "wide" BVH, as Embree's BVH4), numbered from the root 0.
 nodes_lo, nodes_hi (n, 3) float64   each node's box
-nodes_info (n, 3) int64             (a, count, axis): a leaf when count > 0, its
-                                    triangles tri_*[a:a + count]; an inner node
-                                    when count == 0, its left child the next
-                                    node (depth first) and its right child a,
-                                    split along `axis`
+nodes_info (n, 8) int64             children c = 0..3: (ref_c, then count_c): a
+                                    leaf when count_c > 0, its triangles
+                                    tri_*[ref_c:ref_c + count_c]; the inner
+                                    node ref_c when count_c == 0; no child
+                                    when count_c < 0
+child_boxes (n, 24) float64         the four children's boxes, one row of
+                                    four per coordinate: lo x, lo y, lo z, hi x,
+                                    hi y, hi z (an empty slot's lo inf, hi -inf:
+                                    never entered); a node reads its children's
+                                    boxes from its own row, in one go
 tri_q1, tri_q2, tri_q3 (F, 3)       the vertices, reordered leaf by leaf
 tri_face (F,) int64                 each reordered triangle's face index
-child_boxes (n, 12) float64         an inner node's children's boxes side by
-                                    side (left lo, hi, right lo, hi; zeros for
-                                    a leaf): a step down reads both from its
-                                    own node, not from two others (a load that
-                                    waits on the node's info): the tracer's
-                                    soups of 1024 faces 6 % faster, of 10000
-                                    9-13 %
 
 Build: binned SAH (`BINS` = 12 bins of the centroids along the widest axis,
 cost = traversal 1 + sum over children of count * area / parent area), down
@@ -43,14 +42,18 @@ split that the bins cannot make (all centroids equal) halves the triangles by
 count. The costs are worked out on the boxes scaled to the root's, so that the
 tree of a mesh is the same at any size in the float range. From `BUILD_COMPILED`
 faces (with numba) a compiled loop makes the same tree: 1e5 faces in 0.13 s
-rather than numpy's 7.9 s.
+rather than numpy's 7.9 s. That binary tree is then widened (`_widen`): each
+node takes its two children and opens the inner one of largest area until it
+has four. A step down then tests four boxes that do not wait on one another,
+where the binary tree tested two and went down twice as often.
 
-Traversal: the child whose box the ray enters first goes first, the other
-waits with its entry t and is skipped if a hit nearer than that is found by
-then (nearer by more than the rounding of a box's t: a face hit at the same t,
-sharing a vertex or an edge with the best one, is still tested, so that ties
-go to the lower face as in brute force); a fixed stack of `STACK` entries (the
-build caps the depth below it). The slab test is
+Traversal: the child whose box the ray enters first goes first, the others
+wait with their entry t (sorted by a network of five compare-and-swaps) and each
+is skipped if a hit nearer than that is found by then (nearer by more than the
+rounding of a box's t: a face hit at the same t, sharing a vertex or an edge
+with the best one, is still tested, so that ties go to the lower face as in
+brute force); the order of the visits changes the work, never the answer. A
+fixed stack of 3 `STACK` entries (the build caps the depth below `STACK`). The slab test is
 pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
 1 + 2 gamma(3) and a few ulps of the rays' dtype
 (for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
@@ -129,8 +132,8 @@ def pack(trees):
     infos = []
     for t in trees:
         info = t.nodes_info.copy()
-        leaf = info[:, 1] > 0
-        info[:, 0] += np.where(leaf, tri0, node0)
+        refs, counts = info[:, :4], info[:, 4:]
+        refs += np.where(counts > 0, tri0, np.where(counts == 0, node0, 0))
         infos.append(info)
         roots.append(node0)
         node0 += len(t.nodes_info)
@@ -150,8 +153,12 @@ def build(q1, q2, q3):
     # takes a few tenths of a second at most, and the compiled build is not loaded.
     split = _split_compiled if COMPILED and len(q1) >= BUILD_COMPILED else _split_numpy
     nodes_lo, nodes_hi, nodes_info, order = split(lo, hi, slo, shi, centroid)
-    return BVH(nodes_lo, nodes_hi, nodes_info, q1[order].copy(), q2[order].copy(),
-               q3[order].copy(), order, child_boxes(nodes_lo, nodes_hi, nodes_info))  # fmt: skip
+    # (The nodes to open are chosen by their areas on the scaled boxes, as the splits.)
+    scale = _scaling(lo, hi)
+    wide_lo, wide_hi, wide_info, boxes = _widen(nodes_lo, nodes_hi, nodes_info,
+                                                scale(nodes_lo), scale(nodes_hi))  # fmt: skip
+    return BVH(wide_lo, wide_hi, wide_info, q1[order].copy(), q2[order].copy(),
+               q3[order].copy(), order, boxes)  # fmt: skip
 
 
 def _boxes(q1, q2, q3):
@@ -161,20 +168,78 @@ def _boxes(q1, q2, q3):
     1e-200 underflow to 0 (the nodes' boxes themselves are the exact ones)."""
     lo = np.minimum(np.minimum(q1, q2), q3)
     hi = np.maximum(np.maximum(q1, q2), q3)
-    base = lo.min(axis=0) / 2  # halves: no difference overflows
-    span = float(np.max(hi / 2 - base))
-    e = int(np.frexp(span)[1]) if 0 < span < np.inf else 0
-    slo, shi = np.ldexp(lo / 2 - base, -e), np.ldexp(hi / 2 - base, -e)
+    scale = _scaling(lo, hi)
+    slo, shi = scale(lo), scale(hi)
     return lo, hi, slo, shi, slo / 2 + shi / 2
 
 
-def child_boxes(nodes_lo, nodes_hi, nodes_info):
-    """(n, 12): each inner node's children's boxes, left lo and hi then right (see Layout)."""
-    boxes = np.zeros((len(nodes_info), 12))
-    inner = np.flatnonzero(nodes_info[:, 1] == 0)
-    left, right = inner + 1, nodes_info[inner, 0]
-    boxes[inner] = np.hstack([nodes_lo[left], nodes_hi[left], nodes_lo[right], nodes_hi[right]])
-    return boxes
+def _scaling(lo, hi):
+    """x -> (x / 2 - base) 2**-e, which takes the box of all the boxes lo, hi to [0, 1]
+    (monotone: the box of scaled boxes is the scaled box of theirs)."""
+    base = lo.min(axis=0) / 2  # halves: no difference overflows
+    span = float(np.max(hi / 2 - base))
+    e = int(np.frexp(span)[1]) if 0 < span < np.inf else 0
+    return lambda x: np.ldexp(x / 2 - base, -e)
+
+
+@jit
+def _widen(nodes_lo, nodes_hi, nodes_info, scaled_lo, scaled_hi):
+    """The binary tree (`_split_numpy`'s nodes) as one of up to four children a node
+    (see Layout): (nodes_lo, nodes_hi (n, 3), nodes_info (n, 8), child_boxes (n, 24)).
+
+    Each wide node takes its binary node's two children, and opens the inner one of
+    largest area (on the boxes `scaled_lo`, `scaled_hi`, as the splits) into its two until it has four children or only leaves (the
+    collapse of Wald, Benthin and Boulos 2008, as in Embree's BVH4). Empty slots get an inverted
+    box (lo = inf, hi = -inf), which no ray enters."""
+    n = len(nodes_info)
+    if n == 0:
+        return nodes_lo.copy(), nodes_hi.copy(), np.zeros((0, 8), np.int64), np.zeros((0, 24))
+    wide_lo, wide_hi = np.empty((n, 3)), np.empty((n, 3))
+    wide_info = np.full((n, 8), -1, dtype=np.int64)
+    boxes = np.empty((n, 24))
+    todo = np.empty((n, 2), dtype=np.int64)  # (binary node, its wide number) to fill
+    slots = np.empty(4, dtype=np.int64)
+    todo[0, 0], todo[0, 1] = 0, 0
+    top, m = 1, 1
+    while top > 0:
+        top -= 1
+        b, w = todo[top, 0], todo[top, 1]
+        for j in range(3):
+            wide_lo[w, j], wide_hi[w, j] = nodes_lo[b, j], nodes_hi[b, j]
+        used = 1
+        slots[0] = b  # a tree that is one leaf: its root the only child
+        if nodes_info[b, 1] == 0:
+            slots[0], slots[1], used = b + 1, nodes_info[b, 0], 2
+        while used < 4:
+            best, area = -1, -1.0
+            for c in range(used):
+                x = slots[c]
+                if nodes_info[x, 1] == 0:
+                    a = _area(scaled_lo[x, 0], scaled_lo[x, 1], scaled_lo[x, 2],
+                              scaled_hi[x, 0], scaled_hi[x, 1], scaled_hi[x, 2])  # fmt: skip
+                    if a > area or best < 0:
+                        best, area = c, a
+            if best < 0:
+                break
+            x = slots[best]
+            slots[best], slots[used] = x + 1, nodes_info[x, 0]
+            used += 1
+        for c in range(4):
+            if c >= used:
+                for j in range(3):
+                    boxes[w, 4 * j + c], boxes[w, 12 + 4 * j + c] = INF, -INF
+                continue
+            x = slots[c]
+            for j in range(3):
+                boxes[w, 4 * j + c], boxes[w, 12 + 4 * j + c] = nodes_lo[x, j], nodes_hi[x, j]
+            if nodes_info[x, 1] > 0:  # a leaf: its triangles
+                wide_info[w, c], wide_info[w, 4 + c] = nodes_info[x, 0], nodes_info[x, 1]
+            else:
+                wide_info[w, c], wide_info[w, 4 + c] = m, 0
+                todo[top, 0], todo[top, 1] = x, m
+                top += 1
+                m += 1
+    return wide_lo[:m].copy(), wide_hi[:m].copy(), wide_info[:m].copy(), boxes[:m].copy()
 
 
 def _split_numpy(lo, hi, slo, shi, centroid):
@@ -394,19 +459,42 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
 
 
 @jit
-def _child_box(child_boxes, k, c, ox, oy, oz, ix, iy, iz, t_far, widen):
-    """`_entry` of node k's child c (0 left, 6 right), from the boxes kept in node k."""
-    return _entry(float(child_boxes[k, c]), float(child_boxes[k, c + 1]),
-                  float(child_boxes[k, c + 2]), float(child_boxes[k, c + 3]),
-                  float(child_boxes[k, c + 4]), float(child_boxes[k, c + 5]),
-                  ox, oy, oz, ix, iy, iz, t_far, widen)  # fmt: skip
+def _child_entry(child_boxes, k, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
+                 widen):  # fmt: skip
+    """`_entry` of node k's child c (0 to 3), from the boxes kept in node k: its slabs
+    entered at columns near_x, near_y, near_z (lo, or hi where 1 / d < 0) and left at
+    the other (12 columns on), the arithmetic of `_slab`."""
+    t0, t1 = 0.0, t_far
+    for near, o, inv in ((near_x, ox, ix), (near_y, oy, iy), (near_z, oz, iz)):
+        tn = (float(child_boxes[k, near + c]) - o) * inv
+        tf = (float(child_boxes[k, (near + 12) % 24 + c]) - o) * inv * widen
+        if tn > t0:  # (NaN: the ray in the slab's plane leaves the interval as it is)
+            t0 = tn
+        if tf < t1:
+            t1 = tf
+    if t0 <= t1:
+        return t0
+    return INF
+
+
+@jit
+def _order(ta, sa, tb, sb):
+    """The pairs (ta, sa) and (tb, sb), the one of smaller t first (one step of a
+    sorting network; selects, not branches, when compiled)."""
+    first = tb < ta
+    return (
+        (tb if first else ta),
+        (sb if first else sa),
+        (ta if first else tb),
+        (sa if first else sb),
+    )
 
 
 @jit
 def new_stack():
     """Room for one traversal of `bvh_nearest`: the farther children put off, each
     with the t at which the ray enters its box (node numbers held exactly as floats)."""
-    return np.empty(2 * STACK)
+    return np.empty(2 * 3 * STACK)  # (three children put off at each level at most)
 
 
 @jit_inline
@@ -429,7 +517,9 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     if stack is None:
         stack = new_stack()
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
-    ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+    # The leaves' ray frame (`ray_frame`), worked out at the first leaf reached: most
+    # rays of a scene miss most meshes' boxes, and it costs several box tests.
+    framed, ev, vx, vy, vz, kz, swap, sx, sy, sz = False, 0, 0.0, 0.0, 0.0, 0, False, 0.0, 0.0, 0.0
     widen = WIDEN32 if f32 else WIDEN
     t_best, f_best = t_max, -1
     top = 0
@@ -441,10 +531,51 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     reach = t_best * widen
     if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, reach, widen) == INF:
         return INF, -1
+    # Where to go next: go >= 0 the node to open, go <= -2 the leaf of slot -2 - go
+    # (4 k + c: node k's child c), -1 the stack's next.
+    k, go = root, root
+    # The columns of child_boxes where the ray enters each slab (`_slab`'s swap by the
+    # sign of 1 / d, once a ray rather than at every box).
+    near_x, near_y, near_z = 12 * int(ix < 0), 4 + 12 * int(iy < 0), 8 + 12 * int(iz < 0)
     while True:
-        count = nodes_info[k, 1]
-        if count > 0:
-            a = nodes_info[k, 0]
+        if go >= 0:
+            k = go
+            # The four children's entry t, nearest first by a sorting network (which
+            # child is nearer varies from node to node: branches on it mispredict);
+            # the three others wait on the stack, written always and kept if entered.
+            ta = _child_entry(child_boxes, k, 0, near_x, near_y, near_z, ox, oy, oz, ix, iy,
+                              iz, reach, widen)  # fmt: skip
+            tb = _child_entry(child_boxes, k, 1, near_x, near_y, near_z, ox, oy, oz, ix, iy,
+                              iz, reach, widen)  # fmt: skip
+            tc = _child_entry(child_boxes, k, 2, near_x, near_y, near_z, ox, oy, oz, ix, iy,
+                              iz, reach, widen)  # fmt: skip
+            td = _child_entry(child_boxes, k, 3, near_x, near_y, near_z, ox, oy, oz, ix, iy,
+                              iz, reach, widen)  # fmt: skip
+            # What each child is, before its box test is known (loads that do not wait).
+            sa = nodes_info[k, 0] if nodes_info[k, 4] == 0 else -2 - 4 * k
+            sb = nodes_info[k, 1] if nodes_info[k, 5] == 0 else -3 - 4 * k
+            sc = nodes_info[k, 2] if nodes_info[k, 6] == 0 else -4 - 4 * k
+            sd = nodes_info[k, 3] if nodes_info[k, 7] == 0 else -5 - 4 * k
+            ta, sa, tb, sb = _order(ta, sa, tb, sb)
+            tc, sc, td, sd = _order(tc, sc, td, sd)
+            ta, sa, tc, sc = _order(ta, sa, tc, sc)
+            tb, sb, td, sd = _order(tb, sb, td, sd)
+            tb, sb, tc, sc = _order(tb, sb, tc, sc)
+            stack[2 * top], stack[2 * top + 1] = sd, td
+            top += int(td != INF)
+            stack[2 * top], stack[2 * top + 1] = sc, tc
+            top += int(tc != INF)
+            stack[2 * top], stack[2 * top + 1] = sb, tb
+            top += int(tb != INF)
+            go = sa if ta != INF else -1
+            if go >= 0:  # an inner node: open it
+                continue
+        if go <= -2:  # a leaf: its triangles
+            node, c = (-2 - go) >> 2, (-2 - go) & 3
+            a, count = nodes_info[node, c], nodes_info[node, 4 + c]
+            if not framed:
+                ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+                framed = True
             for i in range(a, a + count):
                 f = tri_face[i]
                 if f == skip_face:
@@ -466,32 +597,15 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
                     t_best, f_best = t, f
                     reach = t_best * widen
-        else:
-            # Into the child the ray enters first; the other waits on the stack.
-            left, right = k + 1, nodes_info[k, 0]
-            tl = _child_box(child_boxes, k, 0, ox, oy, oz, ix, iy, iz, reach, widen)
-            tr = _child_box(child_boxes, k, 6, ox, oy, oz, ix, iy, iz, reach, widen)
-            # Ordered without branches (which child is nearer varies from node to node,
-            # and a branch on it is often mispredicted); the farther is written to the
-            # stack always and kept if its box was entered (t never NaN here).
-            first = int(tr < tl)
-            near, far = left + first * (right - left), right - first * (right - left)
-            tn, tf = min(tl, tr), max(tl, tr)
-            stack[2 * top], stack[2 * top + 1] = far, tf
-            top += int(tf != INF)
-            if tn != INF:
-                k = near
-                continue
-        # Pop the next node that the ray still enters within reach of the best hit (its
+        # Pop the next child that the ray still enters within reach of the best hit (its
         # box test again would say the same: only t_best has changed since, shrinking).
-        found = False
+        go = -1
         while top > 0:
             top -= 1
             if stack[2 * top + 1] <= reach:
-                k = int(stack[2 * top])
-                found = True
+                go = int(stack[2 * top])
                 break
-        if not found:
+        if go == -1:
             break
     if f_best < 0:
         return INF, -1

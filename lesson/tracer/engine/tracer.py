@@ -112,9 +112,9 @@ def pack(groups, dtype):
         normals, given = np.concatenate(normals), np.concatenate(given)
     else:  # never read: the loop meets no mesh
         lo = hi = q1 = q2 = q3 = normals = np.zeros((1, 3))
-        boxes = np.zeros((1, 12))
+        boxes = np.zeros((1, 24))
         nodes, face, given = (
-            np.zeros((1, 3), np.int64),
+            np.zeros((1, 8), np.int64),
             np.zeros(1, np.int64),
             np.zeros(1, np.int64),
         )
@@ -133,11 +133,11 @@ def mesh_views(mesh_f, mesh_i, n_nodes, n_faces):
     numbers, then the BVH's child boxes: (nodes_lo, nodes_hi, nodes_info, tri_q1,
     tri_q2, tri_q3, tri_face, normals, given, child_boxes), views."""
     n, f = n_nodes, n_faces
-    q, b = 2 * n, 2 * n + 4 * f
-    return (mesh_f[:n], mesh_f[n:q], mesh_i[: 3 * n].reshape((n, 3)), mesh_f[q : q + f],
-            mesh_f[q + f : q + 2 * f], mesh_f[q + 2 * f : q + 3 * f], mesh_i[3 * n : 3 * n + f],
-            mesh_f[q + 3 * f : b], mesh_i[3 * n + f : 3 * n + 2 * f],
-            mesh_f[b : b + 4 * n].reshape((n, 12)))  # fmt: skip
+    q, b, w = 2 * n, 2 * n + 4 * f, 8 * n  # (w: the nodes' info, 8 ints a node)
+    return (mesh_f[:n], mesh_f[n:q], mesh_i[:w].reshape((n, 8)), mesh_f[q : q + f],
+            mesh_f[q + f : q + 2 * f], mesh_f[q + 2 * f : q + 3 * f], mesh_i[w : w + f],
+            mesh_f[q + 3 * f : b], mesh_i[w + f : w + 2 * f],
+            mesh_f[b : b + 8 * n].reshape((n, 24)))  # fmt: skip
 
 
 @jit
