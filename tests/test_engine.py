@@ -122,6 +122,28 @@ def test_compiled_seams_do_not_leak(seam):
 
 
 @needs_numba
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("scale", [2.0**-60, 1.0, 2.0**60])
+def test_a_triangles_box_never_turns_a_hit_away(dtype, scale):
+    """The compiled tracer looks at a triangle's box before its watertight test. Rays
+    aimed at the triangles' vertices (the corners of their boxes) and at points of
+    their edges, from all sides: the same hits as numpy's, which has no such look."""
+    rng = np.random.default_rng(7)
+    tris = (rng.normal(size=(6, 3, 3)) * scale).astype(dtype)
+    a = rng.random((300, 1))
+    k = rng.integers(0, 3, 300)
+    j, corner = rng.integers(0, 6, 300), rng.random(300) < 0.5
+    q, q_next = tris[j, k], tris[j, (k + 1) % 3]
+    target = np.where(corner[:, None], q, q + a * (q_next - q))  # a vertex, or on an edge
+    v0 = rng.normal(size=(300, 3))
+    p0 = (target - 4 * scale * v0).astype(dtype)
+    a_, b_ = both([Triangle(*t) for t in tris], p0, v0.astype(dtype), 1)
+    # On the boundary as rounded: some hit, some pass just outside.
+    assert 0.3 < np.mean(b_.count) < 0.95
+    assert_same(a_, b_)
+
+
+@needs_numba
 @pytest.mark.parametrize("scale", [2.0**-420, 1e-150, 1e-50, 1.0, 1e7, 1e50, 1e100, 2.0**210])
 def test_the_quick_look_at_spheres_never_loses_a_root(scale):
     """The compiled tracer first asks (robust, float64) whether a sphere can have a

@@ -225,6 +225,29 @@ def test_the_compiled_build_is_the_numpy_build(case):
         assert _depth(numpy_tree[2]) > bvh.MAX_DEPTH
 
 
+def test_a_tree_deeper_than_the_bins_go_is_traced_as_brute_force():
+    # A chain of faces at 13**-i: the bins peel them off one by one past MAX_DEPTH, and
+    # halving by count takes the rest: the deepest tree the build makes, and the
+    # traversal's stack must hold three children put off at each of its levels.
+    c = 13.0 ** -np.arange(150)[:, None] * [1.0, 1.0, 1.0]
+    q = [c, c + 1e-3 * np.array([1.0, 0, 0]) * c, c + 1e-3 * np.array([0, 1.0, 0]) * c]
+    tree = bvh.build(*q)
+    depth = np.zeros(len(tree), dtype=int)
+    for k in range(len(tree)):
+        inner = tree.nodes_info[k, 4:] == 0
+        depth[tree.nodes_info[k, :4][inner]] = depth[k] + 1
+    assert depth.max() > bvh.MAX_DEPTH // 3 and 3 * (depth.max() + 1) <= bvh.STACK
+    # Each face, from above its centroid straight down (no other face shares its x, y).
+    o = (q[0] + q[1] + q[2]) / 3 + [0, 0, 1] * c
+    d = np.tile([0.0, 0.0, -1.0], (len(c), 1))
+    tm, skip = np.full(len(c), np.inf), np.full(len(c), -1)
+    t1, f1 = bvh.nearest_many(*tree.arrays(), scalar.WATERTIGHT, o, d, tm, skip)
+    t2, f2 = bvh.brute_many(*q, scalar.WATERTIGHT, o, d, tm, skip)
+    assert np.all(np.isfinite(t1)) and f1.tolist() == list(range(len(c)))
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(f1, f2)
+
+
 def _depth(info):
     """The depth of the deepest node of a tree's nodes_info (children after parents)."""
     depth = np.zeros(len(info), dtype=int)

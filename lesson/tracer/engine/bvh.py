@@ -53,7 +53,7 @@ is skipped if a hit nearer than that is found by then (nearer by more than the
 rounding of a box's t: a face hit at the same t, sharing a vertex or an edge
 with the best one, is still tested, so that ties go to the lower face as in
 brute force); the order of the visits changes the work, never the answer. A
-fixed stack of 3 `STACK` entries (the build caps the depth below `STACK`). The slab test is
+fixed stack of `STACK` entries (three for each level the build may make). The slab test is
 pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
 1 + 2 gamma(3) and a few ulps of the rays' dtype
 (for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
@@ -80,9 +80,12 @@ if COMPILED:
 else:
     jit_inline = jit
 
-BINS, LEAF, STACK = 12, 1, 64
+BINS, LEAF = 12, 1
 BUILD_COMPILED = 4096  # faces from which the tree is built by compiled code
-MAX_DEPTH = STACK - 4
+# The bins split down to MAX_DEPTH; below it the faces are halved by count, at most
+# log2(faces) < 64 levels more. The traversal puts off three children a level at most.
+MAX_DEPTH = 60
+STACK = 3 * (MAX_DEPTH + 64)
 _EPS = 2.0**-53
 GAMMA3 = 3 * _EPS / (1 - 3 * _EPS)
 # The slab's far t is widened by 1 + 2 gamma(3) for its own rounding (pbrt), and
@@ -316,7 +319,7 @@ def _split_compiled(lo, hi, slo, shi, centroid):
     perm, spare = np.arange(n_all), np.empty(n_all, dtype=np.int64)
     # (first, end, depth, parent): parent >= 0 for a right child, whose number goes
     # into its parent's info when it is made.
-    todo = np.empty((4 * STACK + 64, 4), dtype=np.int64)
+    todo = np.empty((STACK, 4), dtype=np.int64)  # (two a level at most)
     todo[0] = 0, n_all, 0, -1
     top, k = 1, 0
     blo, bhi = np.empty((BINS, 3)), np.empty((BINS, 3))
@@ -459,6 +462,17 @@ def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
 
 
 @jit
+def triangle_box(q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, ox, oy, oz, ix, iy, iz, t_far,
+                 widen):  # fmt: skip
+    """`_entry` of the triangle's own box, as a BVH's leaf of it has: where the ray
+    misses it (inf), the watertight test misses the triangle (a first look that costs
+    a third of that test, and needs no ray frame)."""
+    return _entry(min(q1x, q2x, q3x), min(q1y, q2y, q3y), min(q1z, q2z, q3z),
+                  max(q1x, q2x, q3x), max(q1y, q2y, q3y), max(q1z, q2z, q3z),
+                  ox, oy, oz, ix, iy, iz, t_far, widen)  # fmt: skip
+
+
+@jit
 def _child_entry(child_boxes, k, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
                  widen):  # fmt: skip
     """`_entry` of node k's child c (0 to 3), from the boxes kept in node k: its slabs
@@ -467,7 +481,8 @@ def _child_entry(child_boxes, k, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, 
     t0, t1 = 0.0, t_far
     for near, o, inv in ((near_x, ox, ix), (near_y, oy, iy), (near_z, oz, iz)):
         tn = (float(child_boxes[k, near + c]) - o) * inv
-        tf = (float(child_boxes[k, (near + 12) % 24 + c]) - o) * inv * widen
+        far = near - 12 if near >= 12 else near + 12
+        tf = (float(child_boxes[k, far + c]) - o) * inv * widen
         if tn > t0:  # (NaN: the ray in the slab's plane leaves the interval as it is)
             t0 = tn
         if tf < t1:
@@ -494,7 +509,7 @@ def _order(ta, sa, tb, sb):
 def new_stack():
     """Room for one traversal of `bvh_nearest`: the farther children put off, each
     with the t at which the ray enters its box (node numbers held exactly as floats)."""
-    return np.empty(2 * 3 * STACK)  # (three children put off at each level at most)
+    return np.empty(2 * STACK)
 
 
 @jit_inline

@@ -51,6 +51,7 @@ METHOD_ID = {
 # The positions in `lesson.tracer.scene.SPAWN` and `EVENTS` (the scene imports
 # this module, not the other way round; tests/test_engine.py checks them).
 EXCLUDE, OFFSET, T_MIN = 0, 1, 2
+WATERTIGHT = METHOD_IDS["watertight"]
 REFLECT, REFRACT, TIR = 0, 1, 2
 WIDTH = 12
 
@@ -188,9 +189,10 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     anew, which cost more than tracing a ray.)"""
     width = 1 if keep_last else max_bounces
     exclude = spawn == EXCLUDE
+    widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
     stack = _bvh.new_stack()
-    # Triangles share the ray's frame (`triangle.ray_frame`): worked out once a
-    # segment, if the scene has any.
+    # Triangles share the reciprocals of the ray's direction (for their boxes) and its
+    # frame (`triangle.ray_frame`): worked out once a segment, if the scene has any.
     triangles = False
     for j in range(len(info) // 3):
         triangles = triangles or info[3 * j] == TRIANGLE
@@ -204,10 +206,13 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
             best, row, face, best_frame = INF, -1, -1, k.NO_FRAME
+            # The triangles' ray frame, worked out at the first whose box the ray enters.
+            framed, ev, vx, vy, vz, kz, swap, sx, sy, sz = (False, 0, 0.0, 0.0, 0.0, 0, False,
+                                                            0.0, 0.0, 0.0)  # fmt: skip
             if triangles:
-                ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+                ix, iy, iz = _bvh._recip(dx), _bvh._recip(dy), _bvh._recip(dz)
             else:  # never read
-                ev, vx, vy, vz, kz, swap, sx, sy, sz = 0, 0.0, 0.0, 0.0, 0, False, 0.0, 0.0, 0.0
+                ix, iy, iz = 0.0, 0.0, 0.0
             for j in range(len(info) // 3):
                 kind, method, obj = info[3 * j], info[3 * j + 1], info[3 * j + 2]
                 g = WIDTH * j
@@ -242,7 +247,15 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 elif kind == SPHERE:
                     t, frame = k.sphere_first(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
                                               geom[g + 2], geom[g + 3], t_min, f32)  # fmt: skip
+                elif kind == TRIANGLE and method == WATERTIGHT and _bvh.triangle_box(
+                    geom[g], geom[g + 1], geom[g + 2], geom[g + 3], geom[g + 4], geom[g + 5],
+                    geom[g + 6], geom[g + 7], geom[g + 8], ox, oy, oz, ix, iy, iz, best * widen,
+                    widen) == INF:  # fmt: skip
+                    t = INF  # (its box missed: the watertight test would miss it too)
                 elif kind == TRIANGLE:
+                    if not framed:
+                        ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+                        framed = True
                     t = framed_tuv(
                         method,
                         ox,
