@@ -164,7 +164,8 @@ def _plain3(value, float32):
         x, y, z = value
         tx, ty, tz = type(x), type(y), type(z)
         # Exactly float or int: not bool, nor numpy's scalars (their own dtypes).
-        # (Written out: a loop over the components took a third of a traced ray.)
+        # (Written out, not a loop over the components: 0.14 µs less a vector, of the
+        # 6 µs of a traced ray.)
         if not (tx is float and ty is float and tz is float):
             if not (
                 (tx is float or tx is int and abs(x) <= EXACT_INT)

@@ -223,6 +223,12 @@ def test_the_compiled_build_is_the_numpy_build(case):
     assert len(numpy_tree[2]) == 2 * len(q[0]) - 1
     if case == "deep":  # ... and then halving by count
         assert _depth(numpy_tree[2]) > bvh.MAX_DEPTH
+    # ... and so is the widening (compiled from BUILD_COMPILED faces, else as Python).
+    scale = bvh._scaling(inputs[0], inputs[1])
+    args = (*numpy_tree[:3], scale(numpy_tree[0]), scale(numpy_tree[1]))
+    for a, b in zip(bvh._widen(*args), bvh._widen.py_func(*args)):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
 
 
 def test_a_tree_deeper_than_the_bins_go_is_traced_as_brute_force():

@@ -53,11 +53,10 @@ is skipped if a hit nearer than that is found by then (nearer by more than the
 rounding of a box's t: a face hit at the same t, sharing a vertex or an edge
 with the best one, is still tested, so that ties go to the lower face as in
 brute force); the order of the visits changes the work, never the answer. A
-fixed stack of `STACK` entries (three for each level the build may make). The slab test is
-pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
-1 + 2 gamma(3) and a few ulps of the rays' dtype
-(for the leaves' kernel), so that rounding cannot lose a ray through a box's face, edge
-or corner; a zero component of d gives +-inf reciprocals and a NaN slab
+fixed stack of `STACK` entries (three for each level the build may make). The
+slab test is pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
+1 + 2 gamma(3) and a few ulps of the rays' dtype (for the leaves' kernel), so
+that rounding cannot lose a ray through a box's face, edge or corner; a zero component of d gives +-inf reciprocals and a NaN slab
 (a ray in the slab's plane) is ignored, so such rays are neither lost nor
 invented. The leaves use the watertight test of `engine.triangle` (or the
 method asked for).
@@ -154,12 +153,15 @@ def build(q1, q2, q3):
     # Compiled, a mesh of 1e5 faces builds in 0.13 s; as numpy, node by node, in 7.9 s
     # (the same tree: tests/test_mesh.py compares them). Below BUILD_COMPILED faces numpy
     # takes a few tenths of a second at most, and the compiled build is not loaded.
-    split = _split_compiled if COMPILED and len(q1) >= BUILD_COMPILED else _split_numpy
+    compiled = COMPILED and len(q1) >= BUILD_COMPILED
+    split = _split_compiled if compiled else _split_numpy
     nodes_lo, nodes_hi, nodes_info, order = split(lo, hi, slo, shi, centroid)
-    # (The nodes to open are chosen by their areas on the scaled boxes, as the splits.)
+    # (The nodes to open are chosen by their areas on the scaled boxes, as the splits;
+    # as Python below BUILD_COMPILED faces, where it takes milliseconds.)
     scale = _scaling(lo, hi)
-    wide_lo, wide_hi, wide_info, boxes = _widen(nodes_lo, nodes_hi, nodes_info,
-                                                scale(nodes_lo), scale(nodes_hi))  # fmt: skip
+    widen = _widen if compiled else getattr(_widen, "py_func", _widen)
+    wide_lo, wide_hi, wide_info, boxes = widen(nodes_lo, nodes_hi, nodes_info,
+                                               scale(nodes_lo), scale(nodes_hi))  # fmt: skip
     return BVH(wide_lo, wide_hi, wide_info, q1[order].copy(), q2[order].copy(),
                q3[order].copy(), order, boxes)  # fmt: skip
 
@@ -190,10 +192,17 @@ def _widen(nodes_lo, nodes_hi, nodes_info, scaled_lo, scaled_hi):
     """The binary tree (`_split_numpy`'s nodes) as one of up to four children a node
     (see Layout): (nodes_lo, nodes_hi (n, 3), nodes_info (n, 8), child_boxes (n, 24)).
 
-    Each wide node takes its binary node's two children, and opens the inner one of
-    largest area (on the boxes `scaled_lo`, `scaled_hi`, as the splits) into its two until it has four children or only leaves (the
-    collapse of Wald, Benthin and Boulos 2008, as in Embree's BVH4). Empty slots get an inverted
-    box (lo = inf, hi = -inf), which no ray enters."""
+    Each wide node takes its binary node's two children and opens the inner one of
+    largest area (on the boxes `scaled_lo`, `scaled_hi`, as the splits) into its two,
+    until it has four children or only leaves (the collapse of Wald, Benthin and
+    Boulos 2008, as in Embree's BVH4). Empty slots get an inverted box (lo = inf,
+    hi = -inf), which no ray enters.
+
+    >>> lo, hi = np.zeros((3, 3)), np.ones((3, 3))
+    >>> info = np.array([[2, 0, 0], [0, 1, 0], [1, 1, 0]])  # a root, two leaves
+    >>> _widen(lo, hi, info, lo, hi)[2].tolist()
+    [[0, 1, -1, -1, 1, 1, -1, -1]]
+    """
     n = len(nodes_info)
     if n == 0:
         return nodes_lo.copy(), nodes_hi.copy(), np.zeros((0, 8), np.int64), np.zeros((0, 24))

@@ -57,11 +57,11 @@ from .base import Surface
 from .triangle import _inside
 
 # The crossover (benchmarks/mesh_crossover.py, this shared 2-core machine, 2e3
-# random rays at random soups, Mrays/s): compiled, the BVH wins from 2 faces on
-# (7.3 vs 2.9 at 2 faces, 3.0 vs 0.44 at 16, 0.92 vs 0.007 at 1024: its root box
-# alone culls the rays that miss); without numba, the BVH run as Python passes the
-# chunked numpy brute force between 4 and 8 faces (0.32 vs 0.33 at 4, 0.29 vs
-# 0.18 at 8, 0.19 vs 0.002 at 1024).
+# random rays at random soups, Mrays/s, the four-wide BVH): compiled, the BVH wins
+# from 2 faces on (22.0 vs 16.8 at 2 faces, 15.4 vs 2.1 at 16, 3.6 vs 0.034 at 1024:
+# its root box alone culls the rays that miss); without numba, the BVH run as Python
+# passes the chunked numpy brute force between 2 and 4 faces (0.53 vs 0.50 at 4,
+# 0.51 vs 0.25 at 8, 0.36 vs 0.002 at 1024; 8 keeps a margin).
 BVH_MIN_FACES = 2
 BVH_MIN_FACES_PYTHON = 8
 CHUNK = 16384  # ray-face pairs per numpy chunk
