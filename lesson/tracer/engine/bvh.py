@@ -56,10 +56,10 @@ brute force); the order of the visits changes the work, never the answer. A
 fixed stack of `STACK` entries (three for each level the build may make). The
 slab test is pbrt-v4's robust one (Ize 2013): the far t of each slab widened by
 1 + 2 gamma(3) and a few ulps of the rays' dtype (for the leaves' kernel), so
-that rounding cannot lose a ray through a box's face, edge or corner; a zero component of d gives +-inf reciprocals and a NaN slab
-(a ray in the slab's plane) is ignored, so such rays are neither lost nor
-invented. The leaves use the watertight test of `engine.triangle` (or the
-method asked for).
+that rounding cannot lose a ray through a box's face, edge or corner; a zero
+component of d gives +-inf reciprocals and a NaN slab (a ray in the slab's
+plane) is ignored, so such rays are neither lost nor invented. The leaves use
+the watertight test of `engine.triangle` (or the method asked for).
 """
 
 import math
@@ -547,7 +547,6 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     widen = WIDEN32 if f32 else WIDEN
     t_best, f_best = t_max, -1
     top = 0
-    k = root
     # Boxes are pruned beyond t_best widened as their far t is: a face hit at t_best
     # exactly (a vertex or edge shared with the best face, on its box's boundary)
     # must still be tested, for the lower face to win as in brute force; the box's

@@ -410,7 +410,7 @@ def _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, even
                 xyz[2 + rows :], ints[:rows], events, count, m[0], m[1], m[2], m[3], m[4],
                 m[5], m[6], m[7], m[8], ints[rows:], m[9])  # fmt: skip
     k = count[0]
-    for e in range(k):  # (row 2 + k + e is never behind row 2 + rows + e: no overlap lost)
+    for e in range(k):  # (ascending: row 2 + k + e is never after 2 + rows + e, still unread)
         xyz[2 + k + e, 0], xyz[2 + k + e, 1] = xyz[2 + rows + e, 0], xyz[2 + rows + e, 1]
         xyz[2 + k + e, 2], ints[k + e] = xyz[2 + rows + e, 2], ints[rows + e]
     return k
@@ -440,8 +440,10 @@ def trace_rays(f32):
 
 
 def trace_one(f32):
-    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64,
-    called with the ray (ox, oy, oz, dx, dy, dz), its glass row, seed and max_bounces,
-    its outputs and then the packed scene (the same for every ray, last). Its outputs xyz (2 + 2 rows, 3) (p0 and v0, then the k points, then the k
-    directions), ints (2 rows,) (the k hits, then the k faces) and events (rows,)."""
+    """The tracer of one ray (`trace_range` of it, from row 0) for float32 (f32) or float64.
+
+    Called with the ray (ox, oy, oz, dx, dy, dz), its glass row, seed and max_bounces,
+    its outputs, and last the packed scene (the same for every ray). The outputs:
+    xyz (2 + 2 rows, 3) (p0 and v0, then the k points, then the k directions), ints
+    (2 rows,) (the k hits, then the k faces) and events (rows,); it returns k."""
     return _trace_one32 if f32 else _trace_one64
