@@ -179,6 +179,38 @@ def test_an_earlier_timer_is_left_running():
     assert not fired
 
 
+def test_time_up_is_never_raised_where_python_would_swallow_it():
+    # The garbage collector runs weak references' callbacks (a WeakValueDictionary's
+    # `remove`) wherever the student's code is: _TimeUp raised there would only be
+    # printed ("Exception ignored in ..."), and the student's loop would go on.
+    import weakref
+
+    from lesson.course import sandbox
+
+    alarm = sandbox._Alarm(1.0)
+    alarm.active = True
+    in_weakref = eval("__import__('sys')._getframe()", vars(weakref))
+    assert alarm.trace(in_weakref, "line", None) is None
+    with pytest.raises(sandbox._TimeUp):
+        alarm.trace(sys._getframe(), "line", None)
+
+    class Value:
+        pass
+
+    def churn():  # every assignment frees the last value: its callback runs
+        d = weakref.WeakValueDictionary()
+        while True:
+            d[0] = Value()
+
+    unraisable = []
+    previous, sys.unraisablehook = sys.unraisablehook, unraisable.append
+    try:
+        outcome = sandbox.attempt(churn, 0.3)
+    finally:
+        sys.unraisablehook = previous
+    assert outcome.timed_out and not unraisable
+
+
 # === Exits and other BaseExceptions === #
 
 

@@ -67,8 +67,16 @@ def _call(work):
         return None, e
 
 
+# The modules of the callbacks that the garbage collector runs for weak references
+# (a WeakValueDictionary's `remove`): an exception raised there cannot reach the
+# student's code, and Python only prints it ("Exception ignored in ...").
+_UNRAISABLE = frozenset({"weakref", "_weakrefset"})
+
+
 def _ours(frame):
-    return frame.f_globals is globals()
+    """Whether _TimeUp must not be raised in `frame`: this module's own code, whose
+    clean-up must run, or a weak reference's callback, which would swallow it."""
+    return frame.f_globals is globals() or frame.f_globals.get("__name__") in _UNRAISABLE
 
 
 class _Alarm:
@@ -92,7 +100,7 @@ class _Alarm:
             return
         self.fired = True
         if frame is None or _ours(frame):
-            return  # our own code is finishing: leave it be, the next tick comes soon
+            return  # our own code (or a callback) is finishing: the next tick comes soon
         sys.settrace(self.trace)
         while frame is not None and not _ours(frame):
             frame.f_trace = self.trace
