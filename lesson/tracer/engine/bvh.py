@@ -517,7 +517,8 @@ def _order(ta, sa, tb, sb):
 @jit
 def new_stack():
     """Room for one traversal of `bvh_nearest`: the farther children put off, each
-    with the t at which the ray enters its box (node numbers held exactly as floats)."""
+    as its code (a node's number, or -2 - its slot for a leaf, held exactly as a
+    float) with the t at which the ray enters its box."""
     return np.empty(2 * STACK)
 
 
