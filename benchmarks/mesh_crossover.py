@@ -44,7 +44,7 @@ def main():
         row = [f]
         if scalar.COMPILED:
             row.append(rate(lambda: bvh.brute_many(q1, q2, q3, 2, o, d, tm, skip), n))  # noqa: B023
-            row.append(rate(lambda: bvh.nearest_many(*tree.arrays(), 2, o, d, tm, skip), n))  # noqa: B023
+            row.append(rate(lambda: bvh.nearest_many(*tree.flat, 2, o, d, tm, skip), n))  # noqa: B023
             py = bvh.nearest_many.py_func
         else:
             row += [np.nan, np.nan]
@@ -52,7 +52,7 @@ def main():
         row.append(rate(lambda: mesh._brute_numpy(o, d, "watertight", skip, tm), n))  # noqa: B023
         m = max(50, n // 20)
         # Best of two: the first call of the plain-Python kernels pays for warming up.
-        row.append(rate(lambda: py(*tree.arrays(), 2, o[:m], d[:m], tm[:m], skip[:m]), m, 2))  # noqa: B023
+        row.append(rate(lambda: py(*tree.flat, 2, o[:m], d[:m], tm[:m], skip[:m]), m, 2))  # noqa: B023
         print(f"{row[0]:>6} " + " ".join(f"{x:>9.3f}" for x in row[1:]))
 
 

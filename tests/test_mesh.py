@@ -158,7 +158,7 @@ def test_bvh_matches_brute_force(faces):
     tm, skip = np.full(n, np.inf), np.full(n, -1)
     for method in METHODS:
         mid = scalar.METHOD_IDS[method]
-        t1, f1 = bvh.nearest_many(*tree.arrays(), mid, o, d, tm, skip)
+        t1, f1 = bvh.nearest_many(*tree.flat, mid, o, d, tm, skip)
         t2, f2 = bvh.brute_many(*q, mid, o, d, tm, skip)
         np.testing.assert_array_equal(t1, t2)
         np.testing.assert_array_equal(f1, f2)
@@ -247,7 +247,7 @@ def test_a_tree_deeper_than_the_bins_go_is_traced_as_brute_force():
     o = (q[0] + q[1] + q[2]) / 3 + [0, 0, 1] * c
     d = np.tile([0.0, 0.0, -1.0], (len(c), 1))
     tm, skip = np.full(len(c), np.inf), np.full(len(c), -1)
-    t1, f1 = bvh.nearest_many(*tree.arrays(), scalar.WATERTIGHT, o, d, tm, skip)
+    t1, f1 = bvh.nearest_many(*tree.flat, scalar.WATERTIGHT, o, d, tm, skip)
     t2, f2 = bvh.brute_many(*q, scalar.WATERTIGHT, o, d, tm, skip)
     assert np.all(np.isfinite(t1)) and f1.tolist() == list(range(len(c)))
     np.testing.assert_array_equal(t1, t2)
@@ -290,7 +290,7 @@ def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
     mesh, o, d = _at_vertices(k, seed=k)
     n = len(o)
     tm, skip = np.full(n, np.inf), np.full(n, -1)
-    tree = mesh.bvh().arrays()
+    tree = mesh.bvh().flat
     q = mesh._q64(np.float64)
     t1, f1 = bvh.nearest_many(*tree, scalar.WATERTIGHT, o, d, tm, skip)
     t2, f2 = bvh.brute_many(*q, scalar.WATERTIGHT, o, d, tm, skip)
@@ -390,7 +390,7 @@ def test_no_seam_leaks_on_a_closed_mesh(shape, dtype):
         o = np.ascontiguousarray(p_out, dtype=np.float64)
         dd = np.ascontiguousarray(aim - p_out, dtype=np.float64)
         n = len(o)
-        tb, fb = bvh.nearest_many(*tree.arrays(), 2, o, dd, np.full(n, np.inf), np.full(n, -1))
+        tb, fb = bvh.nearest_many(*tree.flat, 2, o, dd, np.full(n, np.inf), np.full(n, -1))
         assert np.all(fb >= 0)
 
 
@@ -630,7 +630,7 @@ def test_packed_bvhs_answer_as_each_alone():
     for j, m in enumerate(meshes):
         t, k = m._nearest(o, d, "watertight")
         for i in range(0, 300, 7):
-            ti, ki = bvh.bvh_nearest(*packed.arrays(), 2, *o[i], *d[i], np.inf, -1, False, roots[j])
+            ti, ki = bvh.bvh_nearest(*packed.flat, 2, *o[i], *d[i], np.inf, -1, False, roots[j])
             assert (ti, ki) == (t[i], k[i])
 
 

@@ -1,18 +1,17 @@
 """A bounding-volume hierarchy over a mesh's triangles: binned SAH build, ordered traversal.
 
-    bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                child_boxes, method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face,
-                f32=False, root=0, ..., t_min=0.0, stack=None) -> (t, face)
+    bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy, dz,
+                t_max, skip_face, f32=False, root=0, ..., t_min=0.0, stack=None) -> (t, face)
 
 The nearest hit t_min < t < t_max of the ray o + t d among the triangles of the
 tree whose root node is `root`, and its face; (inf, -1) for none. `skip_face`
 is a face never hit (the one the ray just left: a flat face is never met
 again), -1 for none. Equal t: the lower face wins, as in brute force. Faces
 are the mesh's kept faces, 0 to len(mesh) - 1 (`Mesh.face_index` maps them to
-the faces as given, which skip degenerate ones); the arrays are
-`Mesh.bvh(dtype).arrays()`, or for several meshes in one set of arrays
-`pack([mesh.bvh(dtype) for mesh in meshes])` -> (BVH, roots), mesh j's tree
-starting at node roots[j].
+the faces as given, which skip degenerate ones); the first four arguments are
+`Mesh.bvh(dtype).flat` (the tree's arrays flattened into two, see Layout), or for
+several meshes in one tree `pack([mesh.bvh(dtype) for mesh in meshes])` ->
+(BVH, roots), mesh j's tree starting at node roots[j].
 `nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32, t_min)` -> (t (N,), face (N,))
 loops it over rays. Both numba-compiled when numba is present (see
 `lesson.tracer.engine.triangle`), else plain Python.
@@ -32,6 +31,14 @@ child_boxes (n, 24) float64         the four children's boxes, one row of
                                     boxes from its own row, in one go
 tri_q1, tri_q2, tri_q3 (F, 3)       the vertices, reordered leaf by leaf
 tri_face (F,) int64                 each reordered triangle's face index
+
+The traversal reads them flattened (`flatten`, `BVH.flat`): mesh_f, float64, holds
+nodes_lo, nodes_hi, tri_q1, tri_q2, tri_q3, the faces' unit normals and
+child_boxes one after another, mesh_i, int64, nodes_info, tri_face and the faces'
+numbers as given (`layout` gives where each starts). Two arrays rather than ten:
+compiled code counts the references to each array at each call of the search,
+and for a ray that misses the mesh's box that took 37 ns where the box test
+takes 10 (17 ns with two).
 
 Build: binned SAH (`BINS` = 12 bins of the centroids along the widest axis,
 cost = traversal 1 + sum over children of count * area / parent area), down
@@ -62,6 +69,7 @@ plane) is ignored, so such rays are neither lost nor invented. The leaves use
 the watertight test of `engine.triangle` (or the method asked for).
 """
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -94,8 +102,12 @@ GAMMA3 = 3 * _EPS / (1 - 3 * _EPS)
 # 6 of 642 rays leaked through an icosphere's vertices with the float64 bound).
 WIDEN = 1 + 2 * GAMMA3 + 32 * _EPS
 WIDEN32 = 1 + 32 * 2.0**-24
+# Indices into the flat arrays as unsigned integers, compiled: numba then leaves out
+# the wraparound of negative ones at every read, which LLVM could not prove away for
+# offsets worked out at run time (with it, the search of soups of 16 faces took 30 %
+# longer than with the ten arrays of rows). In plain Python an int is an int.
+_U = np.uint64 if COMPILED else int
 INF = float("inf")
-_NO_NORMALS = np.zeros((1, 3))  # bvh_nearest's default: read only with delta >= 0
 
 
 @dataclass(frozen=True)
@@ -123,6 +135,49 @@ class BVH:
 
     def __len__(self):
         return len(self.nodes_info)
+
+    @functools.cached_property
+    def flat(self):
+        """(mesh_f, mesh_i, n_nodes, n_faces): `flatten(self)`, made once; as lists
+        without numba (plain Python reads a list's items faster, and they are Python
+        numbers, whose arithmetic is faster than numpy scalars')."""
+        mesh_f, mesh_i, n, f = flatten(self)
+        if not COMPILED:
+            return mesh_f.tolist(), mesh_i.tolist(), n, f
+        return mesh_f, mesh_i, n, f
+
+
+def flatten(tree, normals=None, given=None):
+    """(mesh_f, mesh_i, n_nodes, n_faces): the BVH's arrays in the two flat ones that
+    `bvh_nearest` reads (see Layout), with the faces' unit normals (F, 3), read only
+    with delta >= 0, and their numbers as given (F,), read by the tracer (zeros if None).
+
+    >>> q1, q2, q3 = np.zeros((1, 3)), np.eye(3)[:1], np.eye(3)[1:2]
+    >>> mesh_f, mesh_i, n, f = flatten(build(q1, q2, q3))
+    >>> at = layout(n, f)  # where nodes_hi, tri_q1, tri_q2, ... start
+    >>> mesh_f[at[2] : at[2] + 3].tolist(), int(mesh_i[at[6]])  # tri_q2[0], tri_face[0]
+    ([1.0, 0.0, 0.0], 0)
+    """
+    f = len(tree.tri_face)
+    normals = np.zeros((f, 3)) if normals is None else normals
+    given = np.zeros(f, dtype=np.int64) if given is None else given
+    floats = (tree.nodes_lo, tree.nodes_hi, tree.tri_q1, tree.tri_q2, tree.tri_q3, normals,
+              tree.child_boxes)  # fmt: skip
+    mesh_f = np.concatenate([np.ravel(a) for a in floats]).astype(np.float64)
+    mesh_i = np.concatenate([np.ravel(tree.nodes_info), tree.tri_face, given])
+    return mesh_f, mesh_i.astype(np.int64), len(tree), f
+
+
+@jit
+def layout(n_nodes, n_faces):
+    """Where `flatten`'s arrays start: in mesh_f nodes_hi, tri_q1, tri_q2, tri_q3, the
+    normals and child_boxes (nodes_lo at 0), in mesh_i tri_face and the faces' numbers
+    as given (nodes_info at 0). Node k's box is at 3 k, face i's vertex at 3 i, the
+    children's boxes of node k at 24 k, its info at 8 k, from where they start."""
+    n, f = n_nodes, n_faces
+    at_q1 = 6 * n
+    at_q2, at_q3, at_normals, at_boxes = at_q1 + 3 * f, at_q1 + 6 * f, at_q1 + 9 * f, at_q1 + 12 * f
+    return 3 * n, at_q1, at_q2, at_q3, at_normals, at_boxes, 8 * n, 8 * n + f
 
 
 def pack(trees):
@@ -463,10 +518,10 @@ def _entry(lx, ly, lz, hx, hy, hz, ox, oy, oz, ix, iy, iz, t_far, widen):
 # float(): in plain Python the boxes' numbers would be numpy scalars, whose 0 * inf
 # warns; Python floats (and compiled code) give a quiet NaN.
 @jit
-def _box(nodes_lo, nodes_hi, k, ox, oy, oz, ix, iy, iz, t_far, widen):
-    """`_entry` of node k's box."""
-    return _entry(float(nodes_lo[k, 0]), float(nodes_lo[k, 1]), float(nodes_lo[k, 2]),
-                  float(nodes_hi[k, 0]), float(nodes_hi[k, 1]), float(nodes_hi[k, 2]),
+def _box(mesh_f, lo, hi, ox, oy, oz, ix, iy, iz, t_far, widen):
+    """`_entry` of the box from mesh_f[lo:lo + 3] to mesh_f[hi:hi + 3]."""
+    return _entry(float(mesh_f[lo]), float(mesh_f[lo + 1]), float(mesh_f[lo + 2]),
+                  float(mesh_f[hi]), float(mesh_f[hi + 1]), float(mesh_f[hi + 2]),
                   ox, oy, oz, ix, iy, iz, t_far, widen)  # fmt: skip
 
 
@@ -482,16 +537,17 @@ def triangle_box(q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z, ox, oy, oz, ix, iy
 
 
 @jit
-def _child_entry(child_boxes, k, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
+def _child_entry(mesh_f, row, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
                  widen):  # fmt: skip
-    """`_entry` of node k's child c (0 to 3), from the boxes kept in node k: its slabs
-    entered at columns near_x, near_y, near_z (lo, or hi where 1 / d < 0) and left at
-    the other (12 columns on), the arithmetic of `_slab`."""
+    """`_entry` of a node's child c (0 to 3), from the boxes kept in the node's row of
+    child_boxes, which starts at mesh_f[row]: its slabs entered at columns near_x,
+    near_y, near_z (lo, or hi where 1 / d < 0) and left at the other (12 columns on),
+    the arithmetic of `_slab`."""
     t0, t1 = 0.0, t_far
     for near, o, inv in ((near_x, ox, ix), (near_y, oy, iy), (near_z, oz, iz)):
-        tn = (float(child_boxes[k, near + c]) - o) * inv
+        tn = (float(mesh_f[_U(row + near + c)]) - o) * inv
         far = near - 12 if near >= 12 else near + 12
-        tf = (float(child_boxes[k, far + c]) - o) * inv * widen
+        tf = (float(mesh_f[_U(row + far + c)]) - o) * inv * widen
         if tn > t0:  # (NaN: the ray in the slab's plane leaves the interval as it is)
             t0 = tn
         if tf < t1:
@@ -523,9 +579,8 @@ def new_stack():
 
 
 @jit_inline
-def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                child_boxes, method_id, ox, oy, oz, dx, dy, dz, t_max, skip_face, f32=False, root=0,
-                delta=-1.0, normals=_NO_NORMALS, offset=0, px=0.0, py=0.0, pz=0.0,
+def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy, dz, t_max,
+                skip_face, f32=False, root=0, delta=-1.0, offset=0, px=0.0, py=0.0, pz=0.0,
                 side=0.0, t_min=0.0, stack=None):  # fmt: skip
     """(t, face) of the ray's nearest hit with t_min < t < t_max, (inf, -1) for none.
 
@@ -536,11 +591,12 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     d . n_face of the sign of `side` (crossing it would be the same event again:
     a ray refracted in on an edge of a glass mesh), and tested if not (a mirror's
     corner seen from inside reflects the ray off the neighbour next).
-    `normals[offset + face]` are the faces' unit normals. `stack` is room for the
-    traversal (`new_stack()`), best made once by a caller that searches for many
-    rays: an allocation per call costs as much as the triangles."""
+    The faces' unit normals are those of `flatten`, face f's at offset + f. `stack` is
+    room for the traversal (`new_stack()`), best made once by a caller that searches
+    for many rays: an allocation per call costs as much as the triangles."""
     if stack is None:
         stack = new_stack()
+    at_hi, at_q1, at_q2, at_q3, at_normals, at_boxes, at_face, _ = layout(n_nodes, n_faces)
     ix, iy, iz = _recip(dx), _recip(dy), _recip(dz)
     # The leaves' ray frame (`ray_frame`), worked out at the first leaf reached: most
     # rays of a scene miss most meshes' boxes, and it costs several box tests.
@@ -553,7 +609,7 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
     # must still be tested, for the lower face to win as in brute force; the box's
     # entry t there may round a few ulps beyond the face's t.
     reach = t_best * widen
-    if _box(nodes_lo, nodes_hi, root, ox, oy, oz, ix, iy, iz, reach, widen) == INF:
+    if _box(mesh_f, 3 * root, at_hi + 3 * root, ox, oy, oz, ix, iy, iz, reach, widen) == INF:
         return INF, -1
     # Where to go next: go >= 0 the node to open, go <= -2 the leaf of slot -2 - go
     # (4 k + c: node k's child c), -1 the stack's next.
@@ -567,19 +623,20 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
             # The four children's entry t, nearest first by a sorting network (which
             # child is nearer varies from node to node: branches on it mispredict);
             # the three others wait on the stack, written always and kept if entered.
-            ta = _child_entry(child_boxes, k, 0, near_x, near_y, near_z, ox, oy, oz, ix, iy,
-                              iz, reach, widen)  # fmt: skip
-            tb = _child_entry(child_boxes, k, 1, near_x, near_y, near_z, ox, oy, oz, ix, iy,
-                              iz, reach, widen)  # fmt: skip
-            tc = _child_entry(child_boxes, k, 2, near_x, near_y, near_z, ox, oy, oz, ix, iy,
-                              iz, reach, widen)  # fmt: skip
-            td = _child_entry(child_boxes, k, 3, near_x, near_y, near_z, ox, oy, oz, ix, iy,
-                              iz, reach, widen)  # fmt: skip
+            row, j = at_boxes + 24 * k, 8 * k
+            ta = _child_entry(mesh_f, row, 0, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                              reach, widen)  # fmt: skip
+            tb = _child_entry(mesh_f, row, 1, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                              reach, widen)  # fmt: skip
+            tc = _child_entry(mesh_f, row, 2, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                              reach, widen)  # fmt: skip
+            td = _child_entry(mesh_f, row, 3, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                              reach, widen)  # fmt: skip
             # What each child is, before its box test is known (loads that do not wait).
-            sa = nodes_info[k, 0] if nodes_info[k, 4] == 0 else -2 - 4 * k
-            sb = nodes_info[k, 1] if nodes_info[k, 5] == 0 else -3 - 4 * k
-            sc = nodes_info[k, 2] if nodes_info[k, 6] == 0 else -4 - 4 * k
-            sd = nodes_info[k, 3] if nodes_info[k, 7] == 0 else -5 - 4 * k
+            sa = mesh_i[_U(j)] if mesh_i[_U(j + 4)] == 0 else -2 - 4 * k
+            sb = mesh_i[_U(j + 1)] if mesh_i[_U(j + 5)] == 0 else -3 - 4 * k
+            sc = mesh_i[_U(j + 2)] if mesh_i[_U(j + 6)] == 0 else -4 - 4 * k
+            sd = mesh_i[_U(j + 3)] if mesh_i[_U(j + 7)] == 0 else -5 - 4 * k
             ta, sa, tb, sb = _order(ta, sa, tb, sb)
             tc, sc, td, sd = _order(tc, sc, td, sd)
             ta, sa, tc, sc = _order(ta, sa, tc, sc)
@@ -596,26 +653,28 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
                 continue
         if go <= -2:  # a leaf: its triangles
             node, c = (-2 - go) >> 2, (-2 - go) & 3
-            a, count = nodes_info[node, c], nodes_info[node, 4 + c]
+            a, count = mesh_i[_U(8 * node + c)], mesh_i[_U(8 * node + 4 + c)]
             if not framed:
                 ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
                 framed = True
             for i in range(a, a + count):
-                f = tri_face[i]
+                f = mesh_i[_U(at_face + i)]
                 if f == skip_face:
                     continue
+                a1, a2, a3 = at_q1 + 3 * i, at_q2 + 3 * i, at_q3 + 3 * i
                 if delta >= 0:
-                    c = offset + f
-                    nx, ny, nz = normals[c, 0], normals[c, 1], normals[c, 2]
-                    plane = tri_q1[i, 0] * nx + tri_q1[i, 1] * ny + tri_q1[i, 2] * nz
+                    c = at_normals + 3 * (offset + f)
+                    nx, ny, nz = mesh_f[_U(c)], mesh_f[_U(c + 1)], mesh_f[_U(c + 2)]
+                    plane = mesh_f[_U(a1)] * nx + mesh_f[_U(a1 + 1)] * ny + mesh_f[_U(a1 + 2)] * nz
                     if abs((px * nx + py * ny + pz * nz) - plane) <= delta and (
                         (dx * nx + dy * ny + dz * nz > 0) == (side > 0)
                     ):
                         continue
                 t = framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
-                               tri_q1[i, 0], tri_q1[i, 1], tri_q1[i, 2],
-                               tri_q2[i, 0], tri_q2[i, 1], tri_q2[i, 2],
-                               tri_q3[i, 0], tri_q3[i, 1], tri_q3[i, 2], f32)[0]  # fmt: skip
+                               float(mesh_f[_U(a1)]), float(mesh_f[_U(a1 + 1)]), float(mesh_f[_U(a1 + 2)]),
+                               float(mesh_f[_U(a2)]), float(mesh_f[_U(a2 + 1)]), float(mesh_f[_U(a2 + 2)]),
+                               float(mesh_f[_U(a3)]), float(mesh_f[_U(a3 + 1)]), float(mesh_f[_U(a3 + 2)]),
+                               f32)[0]  # fmt: skip
                 if t <= t_min:  # spawn "t_min": the face just left, met again at t ~ 0
                     continue
                 if t < t_best or (t == t_best and f_best >= 0 and f < f_best):
@@ -637,19 +696,19 @@ def bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face
 
 
 @jit
-def nearest_many(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face,
-                 child_boxes, method_id, o, d, t_max, skip, f32=False, t_min=0.0):  # fmt: skip
-    """`bvh_nearest` of each ray o[i] + t d[i]: (t (N,), face (N,))."""
+def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip, f32=False,
+                 t_min=0.0):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i] (the tree `BVH.flat`): (t (N,), face (N,))."""
     n = o.shape[0]
     t = np.empty(n, dtype=np.float64)
     face = np.empty(n, dtype=np.int64)
     stack = new_stack()
     for i in range(n):
-        t[i], face[i] = bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
-                                    tri_face, child_boxes, method_id, float(o[i, 0]),
-                                    float(o[i, 1]), float(o[i, 2]), float(d[i, 0]),
-                                    float(d[i, 1]), float(d[i, 2]), t_max[i], skip[i], f32, 0, -1.0,
-                                    _NO_NORMALS, 0, 0.0, 0.0, 0.0, 0.0, t_min, stack)  # fmt: skip
+        t[i], face[i] = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id,
+                                    float(o[i, 0]), float(o[i, 1]), float(o[i, 2]),
+                                    float(d[i, 0]), float(d[i, 1]), float(d[i, 2]), t_max[i],
+                                    skip[i], f32, 0, -1.0, 0, 0.0, 0.0, 0.0, 0.0, t_min,
+                                    stack)  # fmt: skip
     return t, face
 
 
@@ -681,6 +740,8 @@ __all__ = [
     "brute_many",
     "build",
     "bvh_nearest",
+    "flatten",
+    "layout",
     "nearest_many",
     "new_stack",
     "pack",

@@ -77,9 +77,9 @@ def pack(groups, dtype):
 
     A mesh is one row: geom holds its tree's root in the packed BVH and the
     offset of its faces in the packed per-face arrays. `meshes` is the packed
-    BVH's arrays (`bvh.pack`), then each kept face's unit normal (F, 3) in
-    `dtype` and its number as given (F,), mesh after mesh (dummies for none),
-    packed as (mesh_f, mesh_i, n_nodes, n_faces): see `mesh_views`."""
+    BVH (`bvh.pack`) flattened with each kept face's unit normal in `dtype` and
+    its number as given, mesh after mesh (`bvh.flatten`: (mesh_f, mesh_i,
+    n_nodes, n_faces); dummies for none)."""
     rows, info, trees, normals, given = [], [], [], [], []
     faces = 0
     dt = np.dtype(dtype)
@@ -109,36 +109,10 @@ def pack(groups, dtype):
         geom[np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH, 0] = roots[
             mesh_rows.astype(np.int64)
         ]
-        lo, hi, nodes, q1, q2, q3, face, boxes = tree.arrays()
-        normals, given = np.concatenate(normals), np.concatenate(given)
+        meshes = _bvh.flatten(tree, np.concatenate(normals), np.concatenate(given))
     else:  # never read: the loop meets no mesh
-        lo = hi = q1 = q2 = q3 = normals = np.zeros((1, 3))
-        boxes = np.zeros((1, 24))
-        nodes, face, given = (
-            np.zeros((1, 8), np.int64),
-            np.zeros(1, np.int64),
-            np.zeros(1, np.int64),
-        )
-    # Two arrays for the ten (`mesh_views` cuts them apart): each array passed into
-    # compiled code costs a fixed time, which for one ray is much of the whole.
-    mesh_f = np.concatenate([lo, hi, q1, q2, q3, normals, boxes.reshape(-1, 3)])
-    mesh_f = mesh_f.astype(np.float64)
-    mesh_i = np.concatenate([nodes.ravel(), face, given]).astype(np.int64)
-    meshes = (np.ascontiguousarray(mesh_f), mesh_i, len(lo), len(face))
+        meshes = (np.zeros(1), np.zeros(1, dtype=np.int64), 0, 0)
     return geom.ravel(), np.array(info, dtype=np.int64).ravel(), meshes
-
-
-@jit
-def mesh_views(mesh_f, mesh_i, n_nodes, n_faces):
-    """`pack`'s two mesh arrays cut into the BVH's, then the faces' normals and
-    numbers, then the BVH's child boxes: (nodes_lo, nodes_hi, nodes_info, tri_q1,
-    tri_q2, tri_q3, tri_face, normals, given, child_boxes), views."""
-    n, f = n_nodes, n_faces
-    q, b, w = 2 * n, 2 * n + 4 * f, 8 * n  # (w: the nodes' info, 8 ints a node)
-    return (mesh_f[:n], mesh_f[n:q], mesh_i[:w].reshape((n, 8)), mesh_f[q : q + f],
-            mesh_f[q + f : q + 2 * f], mesh_f[q + 2 * f : q + 3 * f], mesh_i[w : w + f],
-            mesh_f[q + 3 * f : b], mesh_i[w + f : w + 2 * f],
-            mesh_f[b : b + 8 * n].reshape((n, 24)))  # fmt: skip
 
 
 @jit
@@ -175,11 +149,11 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
 @jit
 def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent,
                 delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count,
-                nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3, tri_face, normals,
-                given, faces, child_boxes):  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces):  # fmt: skip
     """Follow rays i0 to i1 - 1 of o, d (N, 3): ray i writes its events from row
     i * width of the outputs (width = 1 with keep_last, each event over the last,
-    else max_bounces) and their number to count[i].
+    else max_bounces) and their number to count[i]. The meshes come flattened
+    (`pack`, `bvh.flatten`), as the BVH's traversal reads them.
 
     The index of object j for ray i is glass[i * stride + j] (NaN: a mirror;
     stride 0: one row for all). With seed >= 0 a glass event that is not total
@@ -191,6 +165,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     exclude = spawn == EXCLUDE
     widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
     stack = _bvh.new_stack()
+    # Where the meshes' normals and their faces' numbers as given start.
+    _, _, _, _, at_normals, _, _, at_given = _bvh.layout(n_nodes, n_faces)
     # Triangles share the reciprocals of the ray's direction (for their boxes) and its
     # frame (`triangle.ray_frame`): worked out once a segment, if the scene has any.
     triangles = False
@@ -226,13 +202,12 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                     skip, dlt, off, side = -1, -1.0, 0, 0.0
                     if exclude and obj == last:
                         skip, off = last_face, int(geom[g + 1])
-                        c = off + last_face
-                        side = _dot(dx, dy, dz, normals[c, 0], normals[c, 1], normals[c, 2], f32)
+                        c = at_normals + 3 * (off + last_face)
+                        side = _dot(dx, dy, dz, mesh_f[c], mesh_f[c + 1], mesh_f[c + 2], f32)
                         dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
-                    t, f = _bvh.bvh_nearest(nodes_lo, nodes_hi, nodes_info, tri_q1, tri_q2, tri_q3,
-                                            tri_face, child_boxes, method, ox, oy, oz, dx, dy, dz,
-                                            best, skip, f32, int(geom[g]), dlt, normals, off, p1x,
-                                            p1y, p1z, side, t_min, stack)  # fmt: skip
+                    t, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz,
+                                            dx, dy, dz, best, skip, f32, int(geom[g]), dlt, off,
+                                            p1x, p1y, p1z, side, t_min, stack)  # fmt: skip
                     if t < best:
                         best, row, face = t, j, f
                     continue
@@ -306,8 +281,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 py = _r(oy + _r(best * dy, f32), f32)
                 pz = _r(oz + _r(best * dz, f32), f32)
                 if kind == MESH:
-                    c = int(geom[g + 1]) + face
-                    mx, my, mz = normals[c, 0], normals[c, 1], normals[c, 2]
+                    c = at_normals + 3 * (int(geom[g + 1]) + face)
+                    mx, my, mz = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                 else:
                     c = g + (3 if kind == PLANE else 9)
                     mx, my, mz = geom[c], geom[c + 1], geom[c + 2]
@@ -335,7 +310,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
             points[at, 0], points[at, 1], points[at, 2] = px, py, pz
             dirs[at, 0], dirs[at, 1], dirs[at, 2] = vx, vy, vz
             hits[at], events[at] = obj, event
-            faces[at] = given[int(geom[g + 1]) + face] if kind == MESH else -1
+            faces[at] = mesh_i[at_given + int(geom[g + 1]) + face] if kind == MESH else -1
             last_face = face if kind == MESH else -1
             n_events += 1
             last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
@@ -360,14 +335,13 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
     arguments as there, the meshes' arrays packed (`pack`)."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
     literally(f32)
-    m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
     n = len(o)
     block = max(1, min(BLOCK, n // (4 * BLOCK)))
     for b in prange((n + block - 1) // block):
         trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
-                    points, dirs, hits, events, count, m[0], m[1], m[2], m[3], m[4], m[5],
-                    m[6], m[7], m[8], faces, m[9])  # fmt: skip
+                    points, dirs, hits, events, count, mesh_f, mesh_i, n_nodes, n_faces,
+                    faces)  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
@@ -404,11 +378,10 @@ def _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, even
     xyz[0, 0], xyz[0, 1], xyz[0, 2] = ox, oy, oz
     xyz[1, 0], xyz[1, 1], xyz[1, 2] = dx, dy, dz
     ids, count = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-    m = mesh_views(mesh_f, mesh_i, n_nodes, n_faces)
     trace_range(0, 1, xyz[0:1], xyz[1:2], geom, info, glass, 0, ids, seed, spawn, t_min,
                 extent, delta_f, gamma, max_bounces, False, f32, xyz[2 : 2 + rows],
-                xyz[2 + rows :], ints[:rows], events, count, m[0], m[1], m[2], m[3], m[4],
-                m[5], m[6], m[7], m[8], ints[rows:], m[9])  # fmt: skip
+                xyz[2 + rows :], ints[:rows], events, count, mesh_f, mesh_i, n_nodes, n_faces,
+                ints[rows:])  # fmt: skip
     k = count[0]
     for e in range(k):  # (ascending: row 2 + k + e is never after 2 + rows + e, still unread)
         xyz[2 + k + e, 0], xyz[2 + k + e, 1] = xyz[2 + rows + e, 0], xyz[2 + rows + e, 1]

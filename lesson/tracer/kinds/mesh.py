@@ -230,7 +230,7 @@ class Mesh(Surface):
             mid, f32 = kernel.METHOD_IDS[method], dtype == np.float32
             o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
             if big:
-                tree = self.bvh(dtype).arrays()
+                tree = self.bvh(dtype).flat
                 t, k = bvh.nearest_many(*tree, mid, o64, d64, t_max, skip, f32, t_min)
             else:
                 t, k = bvh.brute_many(*self._q64(dtype), mid, o64, d64, t_max, skip, f32, t_min)
