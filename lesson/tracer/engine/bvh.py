@@ -104,7 +104,7 @@ WIDEN = 1 + 2 * GAMMA3 + 32 * _EPS
 WIDEN32 = 1 + 32 * 2.0**-24
 # Indices into the flat arrays as unsigned integers, compiled: numba then leaves out
 # the wraparound of negative ones at every read, which LLVM could not prove away for
-# offsets worked out at run time (with it, the search of soups of 16 faces took 30 %
+# offsets worked out at run time (with it, the search of soups of 16 faces took 55 %
 # longer than with the ten arrays of rows). In plain Python an int is an int.
 _U = np.uint64 if COMPILED else int
 INF = float("inf")
