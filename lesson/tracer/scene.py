@@ -614,7 +614,6 @@ class Scene:
             geom, info, meshes = tracer.pack(self._groups, dtype)
             if python:  # lists index faster than arrays in plain Python
                 geom, info = geom.tolist(), info.tolist()
-                meshes = (meshes[0].tolist(), meshes[1].tolist(), *meshes[2:])
             # The spawn rule's numbers in the rays' dtype (held as float64).
             dt = np.dtype(dtype).type
             eps = np.finfo(dtype).eps

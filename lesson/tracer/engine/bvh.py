@@ -105,7 +105,9 @@ WIDEN32 = 1 + 32 * 2.0**-24
 # Indices into the flat arrays as unsigned integers, compiled: numba then leaves out
 # the wraparound of negative ones at every read, which LLVM could not prove away for
 # offsets worked out at run time (with it, the search of soups of 16 faces took 55 %
-# longer than with the ten arrays of rows). In plain Python an int is an int.
+# longer than with the ten arrays of rows). In plain Python an int is an int. (The
+# reads are taken as int() and float(): plain Python then does its arithmetic on
+# Python numbers rather than numpy scalars, twice as fast; compiled, they cost nothing.)
 _U = np.uint64 if COMPILED else int
 INF = float("inf")
 
@@ -138,13 +140,8 @@ class BVH:
 
     @functools.cached_property
     def flat(self):
-        """(mesh_f, mesh_i, n_nodes, n_faces): `flatten(self)`, made once; as lists
-        without numba (plain Python reads a list's items faster, and they are Python
-        numbers, whose arithmetic is faster than numpy scalars')."""
-        mesh_f, mesh_i, n, f = flatten(self)
-        if not COMPILED:
-            return mesh_f.tolist(), mesh_i.tolist(), n, f
-        return mesh_f, mesh_i, n, f
+        """(mesh_f, mesh_i, n_nodes, n_faces): `flatten(self)`, made once."""
+        return flatten(self)
 
 
 def flatten(tree, normals=None, given=None):
@@ -633,10 +630,10 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
             td = _child_entry(mesh_f, row, 3, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
                               reach, widen)  # fmt: skip
             # What each child is, before its box test is known (loads that do not wait).
-            sa = mesh_i[_U(j)] if mesh_i[_U(j + 4)] == 0 else -2 - 4 * k
-            sb = mesh_i[_U(j + 1)] if mesh_i[_U(j + 5)] == 0 else -3 - 4 * k
-            sc = mesh_i[_U(j + 2)] if mesh_i[_U(j + 6)] == 0 else -4 - 4 * k
-            sd = mesh_i[_U(j + 3)] if mesh_i[_U(j + 7)] == 0 else -5 - 4 * k
+            sa = int(mesh_i[_U(j)]) if mesh_i[_U(j + 4)] == 0 else -2 - 4 * k
+            sb = int(mesh_i[_U(j + 1)]) if mesh_i[_U(j + 5)] == 0 else -3 - 4 * k
+            sc = int(mesh_i[_U(j + 2)]) if mesh_i[_U(j + 6)] == 0 else -4 - 4 * k
+            sd = int(mesh_i[_U(j + 3)]) if mesh_i[_U(j + 7)] == 0 else -5 - 4 * k
             ta, sa, tb, sb = _order(ta, sa, tb, sb)
             tc, sc, td, sd = _order(tc, sc, td, sd)
             ta, sa, tc, sc = _order(ta, sa, tc, sc)
@@ -653,19 +650,24 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
                 continue
         if go <= -2:  # a leaf: its triangles
             node, c = (-2 - go) >> 2, (-2 - go) & 3
-            a, count = mesh_i[_U(8 * node + c)], mesh_i[_U(8 * node + 4 + c)]
+            a, count = int(mesh_i[_U(8 * node + c)]), int(mesh_i[_U(8 * node + 4 + c)])
             if not framed:
                 ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
                 framed = True
             for i in range(a, a + count):
-                f = mesh_i[_U(at_face + i)]
+                f = int(mesh_i[_U(at_face + i)])
                 if f == skip_face:
                     continue
                 a1, a2, a3 = at_q1 + 3 * i, at_q2 + 3 * i, at_q3 + 3 * i
                 if delta >= 0:
                     c = at_normals + 3 * (offset + f)
-                    nx, ny, nz = mesh_f[_U(c)], mesh_f[_U(c + 1)], mesh_f[_U(c + 2)]
-                    plane = mesh_f[_U(a1)] * nx + mesh_f[_U(a1 + 1)] * ny + mesh_f[_U(a1 + 2)] * nz
+                    nx, ny, nz = (
+                        float(mesh_f[_U(c)]),
+                        float(mesh_f[_U(c + 1)]),
+                        float(mesh_f[_U(c + 2)]),
+                    )
+                    plane = (float(mesh_f[_U(a1)]) * nx + float(mesh_f[_U(a1 + 1)]) * ny
+                             + float(mesh_f[_U(a1 + 2)]) * nz)  # fmt: skip
                     if abs((px * nx + py * ny + pz * nz) - plane) <= delta and (
                         (dx * nx + dy * ny + dz * nz > 0) == (side > 0)
                     ):
