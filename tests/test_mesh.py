@@ -306,6 +306,46 @@ def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
 
 
 @pytest.mark.parametrize("k", range(3))
+@pytest.mark.parametrize("method", ["watertight", "moller-trumbore"])
+def test_the_numpy_backends_face_searches_are_brute_forces(k, method):
+    """The numpy backend finds the face at a hit's t (`Mesh._faces_at`) and the next
+    hit of a ray that has just left the mesh (`Mesh._again`) with the BVH
+    (`bvh.faces_at_many`, `again_many`): the same faces and t as brute force, on rays
+    through vertices shared by several faces and on a mirror's inside."""
+    mesh, o, d = _at_vertices(k, seed=10 + k)
+    if k == 2:  # the icosphere's vertices also from inside: reflected, they meet it again
+        aim = o + d
+        inside = aim.mean(axis=0) + 0.1 * np.random.default_rng(k).normal(size=aim.shape)
+        o, d = np.concatenate([o, inside]), np.concatenate([d, aim - inside])
+    t, _ = mesh._nearest(o, d, method)
+    hit = np.flatnonzero(np.isfinite(t))
+    assert len(hit) > len(o) // 2
+    o, d, t = o[hit], d[hit], t[hit]
+    n = len(o)
+    brute = mesh._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf), near_t=t)[1]
+    faces = mesh._faces_at(o, d, t, method)
+    assert np.all(faces >= 0)
+    np.testing.assert_array_equal(faces, brute)
+    # From each hit point, reflected: the ray leaves the face it hit (and its
+    # neighbours through that vertex) and must be found again from the backed-up origin.
+    p1 = o + t[:, None] * d
+    normals = mesh.normals[faces]
+    dn = np.sum(d * normals, axis=1, keepdims=True)
+    v1 = d - 2 * dn * normals
+    inward = np.sum(v1 * normals, axis=1) < 0
+    scale = np.maximum(np.max(np.abs(p1), axis=1), mesh.extent())
+    delta = mesh_kind.SPAWN_ULPS * np.finfo(np.float64).eps * scale
+    back = p1 - delta[:, None] * v1
+    t_again = mesh._again(back, p1, v1, inward, method)
+    t_brute = mesh._brute_numpy(back, v1, method, np.full(n, -1), np.full(n, np.inf),
+                                delta=delta, p1=p1, inward=inward)[0]  # fmt: skip
+    assert not np.any(np.isnan(t_again))
+    if k == 2:
+        assert np.mean(np.isfinite(t_again)) > 0.3
+    np.testing.assert_array_equal(t_again, t_brute)
+
+
+@pytest.mark.parametrize("k", range(3))
 def test_a_ray_and_its_batch_report_the_same_faces_at_vertices(k):
     """`trace` (the one-ray engine, compiled or plain Python) and `trace_many` (both
     backends) agree on the face at every event of rays through shared vertices."""

@@ -715,6 +715,48 @@ def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip,
 
 
 @jit
+def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False):
+    """The face whose t is exactly t[i] for each ray o[i] + t d[i] (the lowest of equal
+    ones, as brute force finds it), -1 where t is not finite or no face gives it: (N,).
+    The search is `bvh_nearest` between the floats either side of t[i]."""
+    n = o.shape[0]
+    face = np.full(n, -1, dtype=np.int64)
+    stack = new_stack()
+    for i in range(n):
+        ti = float(t[i])
+        if not ti < INF:  # (inf, or NaN)
+            continue
+        below, above = float(np.nextafter(ti, -INF)), float(np.nextafter(ti, INF))
+        tf, f = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, float(o[i, 0]),
+                            float(o[i, 1]), float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
+                            float(d[i, 2]), above, -1, f32, 0, -1.0, 0, 0.0, 0.0, 0.0, 0.0,
+                            below, stack)  # fmt: skip
+        if tf == ti:
+            face[i] = f
+    return face
+
+
+@jit
+def again_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, p1, delta, inward,
+               f32=False):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i] that has just left the mesh at p1[i]: the
+    faces whose plane passes within delta[i] of p1[i] and that the ray leaves to the same
+    side as the face it left (d . n < 0 there when inward[i]) are skipped. The tree
+    flattened with the faces' unit normals (`flatten`). t (N,), +inf for none."""
+    n = o.shape[0]
+    t = np.full(n, INF)
+    stack = new_stack()
+    for i in range(n):
+        side = -1.0 if inward[i] else 1.0
+        t[i] = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, float(o[i, 0]),
+                           float(o[i, 1]), float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
+                           float(d[i, 2]), INF, -1, f32, 0, float(delta[i]), 0,
+                           float(p1[i, 0]), float(p1[i, 1]), float(p1[i, 2]), side, 0.0,
+                           stack)[0]  # fmt: skip
+    return t
+
+
+@jit
 def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False, t_min=0.0):
     """Every ray against every triangle (faces in order): (t (N,), face (N,))."""
     n = o.shape[0]
@@ -739,9 +781,11 @@ def brute_many(tri_q1, tri_q2, tri_q3, method_id, o, d, t_max, skip, f32=False, 
 __all__ = [
     "BVH",
     "COMPILED",
+    "again_many",
     "brute_many",
     "build",
     "bvh_nearest",
+    "faces_at_many",
     "flatten",
     "layout",
     "nearest_many",

@@ -217,20 +217,36 @@ class Mesh(Surface):
         t, k = self._nearest(np.asarray(o), np.asarray(d), method, skip)
         return t, np.where(k >= 0, self.face_index[np.maximum(k, 0)], -1)
 
+    def _big(self):
+        """Whether the mesh is searched with its BVH (the crossover: see BVH_MIN_FACES)."""
+        from ..engine import triangle as kernel
+
+        return len(self) >= (BVH_MIN_FACES if kernel.COMPILED else BVH_MIN_FACES_PYTHON)
+
+    def _flat(self, dtype):
+        """`bvh(dtype)` flattened for the searches (`engine.bvh.flatten`), with the faces'
+        unit normals for `_again`'s planes; made once."""
+        key = ("flat", np.dtype(dtype))
+        if key not in self._cast:
+            from ..engine import bvh
+
+            self._cast[key] = bvh.flatten(self.bvh(dtype), self.normals.astype(np.float64))
+        return self._cast[key]
+
     def _nearest(self, o, d, method, skip=None, t_max=None, t_min=0.0):
         n, dtype = len(o), o.dtype
         skip = np.full(n, -1, dtype=np.int64) if skip is None else skip.astype(np.int64)
         t_max = np.full(n, np.inf) if t_max is None else t_max.astype(np.float64)
         from ..engine import triangle as kernel
 
-        big = len(self) >= (BVH_MIN_FACES if kernel.COMPILED else BVH_MIN_FACES_PYTHON)
+        big = self._big()
         if kernel.COMPILED or big:
             from ..engine import bvh
 
             mid, f32 = kernel.METHOD_IDS[method], dtype == np.float32
             o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
             if big:
-                tree = self.bvh(dtype).flat
+                tree = self._flat(dtype)
                 t, k = bvh.nearest_many(*tree, mid, o64, d64, t_max, skip, f32, t_min)
             else:
                 t, k = bvh.brute_many(*self._q64(dtype), mid, o64, d64, t_max, skip, f32, t_min)
@@ -288,9 +304,25 @@ class Mesh(Surface):
         return t, k
 
     def _faces_at(self, o, d, t, method):
-        """The face whose t is (exactly, from the same kernel) t for each ray (t finite)."""
+        """The face whose t is (exactly, from the same kernel) t for each ray (t finite):
+        found with the BVH where the mesh has one (`bvh.faces_at_many`; a ray for which
+        no face gives t exactly, which the same kernel never leaves, by brute force)."""
         n = len(o)
-        return self._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf), near_t=t)[1]
+        if self._big():
+            from ..engine import bvh
+            from ..engine import triangle as kernel
+
+            o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
+            k = bvh.faces_at_many(*self._flat(o.dtype), kernel.METHOD_IDS[method], o64, d64,
+                                  t.astype(np.float64), o.dtype == np.float32)  # fmt: skip
+            rest = np.flatnonzero(k < 0)
+        else:
+            k, rest = np.full(n, -1, dtype=np.int64), np.arange(n)
+        if len(rest):
+            m = len(rest)
+            k[rest] = self._brute_numpy(o[rest], d[rest], method, np.full(m, -1),
+                                        np.full(m, np.inf), near_t=t[rest])[1]  # fmt: skip
+        return k
 
     # === The tracer === #
 
@@ -353,6 +385,16 @@ class Mesh(Surface):
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
         delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
         n = len(p1)
+        if p1.dtype == np.float64 and self._big():
+            # The tree's search with the same rule, as the compiled tracer's. (Float32
+            # rays keep brute force: its planes are the float64 faces', the tree's
+            # vertices are rounded to float32.)
+            from ..engine import bvh
+            from ..engine import triangle as kernel
+
+            o64, d64, p64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d, p1))
+            return bvh.again_many(*self._flat(np.float64), kernel.METHOD_IDS[method], o64, d64,
+                                  p64, delta.astype(np.float64), np.asarray(inward, dtype=bool))  # fmt: skip
         return self._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf),
                                  delta=delta.astype(np.float64), p1=p1, inward=inward)[0]  # fmt: skip
 
