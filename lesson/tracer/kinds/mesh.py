@@ -64,6 +64,11 @@ from .triangle import _inside
 # 0.51 vs 0.25 at 8, 0.36 vs 0.002 at 1024; 8 keeps a margin).
 BVH_MIN_FACES = 2
 BVH_MIN_FACES_PYTHON = 8
+# Without numba, the face at a hit's t and the search after leaving a mesh (`_faces_at`,
+# `_again`) go to the tree as plain Python from this many faces: about 90-150 us a ray
+# whatever the mesh, where numpy's brute force takes about 1.1 us a face (24 us at 20
+# faces, 89 at 80, 353 at 320, 1461 at 1280; /tmp/pycross.py in issue 10's note).
+BVH_SEARCH_PYTHON = 256
 CHUNK = 16384  # ray-face pairs per numpy chunk
 SPAWN_ULPS = 16  # as lesson.tracer.scene.SPAWN_ULPS (kinds sit below the scene)
 
@@ -217,11 +222,12 @@ class Mesh(Surface):
         t, k = self._nearest(np.asarray(o), np.asarray(d), method, skip)
         return t, np.where(k >= 0, self.face_index[np.maximum(k, 0)], -1)
 
-    def _big(self):
-        """Whether the mesh is searched with its BVH (the crossover: see BVH_MIN_FACES)."""
+    def _big(self, python=BVH_MIN_FACES_PYTHON):
+        """Whether the mesh is searched with its BVH (the crossover: see BVH_MIN_FACES;
+        without numba from `python` faces)."""
         from ..engine import triangle as kernel
 
-        return len(self) >= (BVH_MIN_FACES if kernel.COMPILED else BVH_MIN_FACES_PYTHON)
+        return len(self) >= (BVH_MIN_FACES if kernel.COMPILED else python)
 
     def _flat(self, dtype):
         """`bvh(dtype)` flattened for the searches (`engine.bvh.flatten`), with the faces'
@@ -308,7 +314,7 @@ class Mesh(Surface):
         found with the BVH where the mesh has one (`bvh.faces_at_many`; a ray for which
         no face gives t exactly, which the same kernel never leaves, by brute force)."""
         n = len(o)
-        if self._big():
+        if self._big(BVH_SEARCH_PYTHON):
             from ..engine import bvh
             from ..engine import triangle as kernel
 
@@ -385,7 +391,7 @@ class Mesh(Surface):
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
         delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
         n = len(p1)
-        if p1.dtype == np.float64 and self._big():
+        if p1.dtype == np.float64 and self._big(BVH_SEARCH_PYTHON):
             # The tree's search with the same rule, as the compiled tracer's. (Float32
             # rays keep brute force: its planes are the float64 faces', the tree's
             # vertices are rounded to float32.)
