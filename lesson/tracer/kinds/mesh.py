@@ -61,7 +61,11 @@ from .triangle import _inside
 # from 2 faces on (22.0 vs 16.8 at 2 faces, 15.4 vs 2.1 at 16, 3.6 vs 0.034 at 1024:
 # its root box alone culls the rays that miss); without numba, the BVH run as Python
 # passes the chunked numpy brute force between 2 and 4 faces (0.53 vs 0.50 at 4,
-# 0.51 vs 0.25 at 8, 0.36 vs 0.002 at 1024; 8 keeps a margin).
+# 0.51 vs 0.25 at 8, 0.36 vs 0.002 at 1024; 8 keeps a margin). But that column was
+# timed with numba installed, a Python loop over the compiled search: as plain Python
+# (LESSON_NUMBA=0) the tree's first search loses to brute force below a few hundred
+# faces (222 vs 24 us a ray at 20 faces, 344 vs 280 at 320; issue 10's note). To be
+# measured again and raised.
 BVH_MIN_FACES = 2
 BVH_MIN_FACES_PYTHON = 8
 # Without numba, the face at a hit's t and the search after leaving a mesh (`_faces_at`,
