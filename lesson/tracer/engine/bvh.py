@@ -123,18 +123,6 @@ class BVH:
     tri_face: np.ndarray
     child_boxes: np.ndarray
 
-    def arrays(self):
-        return (
-            self.nodes_lo,
-            self.nodes_hi,
-            self.nodes_info,
-            self.tri_q1,
-            self.tri_q2,
-            self.tri_q3,
-            self.tri_face,
-            self.child_boxes,
-        )
-
     def __len__(self):
         return len(self.nodes_info)
 
