@@ -325,6 +325,12 @@ def test_the_answer_grows_past_its_room_as_the_rays_bounce_more(backend, monkeyp
     assert_same_paths(whole, parts)
 
 
+def _run_json(script, **env):
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         env={**os.environ, **env}, check=True)  # fmt: skip
+    return json.loads(out.stdout)
+
+
 def test_freed_answers_pages_are_used_again(tmp_path):
     # glibc gives a freed answer's pages back to the system, and the next call's
     # answer pays a page fault for each page anew (2.3 us each on the course's
@@ -346,18 +352,47 @@ def test_freed_answers_pages_are_used_again(tmp_path):
         "faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 4\n"
         "print(json.dumps([allocator.keep_freed(), faults, events]))\n"
     )
-
-    def run(**env):
-        out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                             env={**os.environ, **env}, check=True)  # fmt: skip
-        return json.loads(out.stdout)
-
-    kept, faults, events = run()
+    kept, faults, events = _run_json(script)
     if not kept:
         pytest.skip("not glibc: lesson leaves the allocator alone")
     assert events > 10000  # an answer of some 650 kB and more in its parts
     assert faults < 100, f"{faults} page faults a call"
-    assert run(LESSON_MALLOC="0")[0] is False
+    assert _run_json(script, LESSON_MALLOC="0")[0] is False
+
+
+def test_a_large_answers_pages_are_used_again_after_other_calls(tmp_path):
+    # Beyond the thresholds' first settings: 1e6 first hits hold 75 MB (the rays'
+    # copies, the answer), more than the 64 MiB trim threshold, and a call of another
+    # scene in between used to leave them to be handed back and faulted in anew
+    # (12000 faults a call here before `allocator.keep_freed(nbytes)`).
+    script = tmp_path / "faults_large.py"
+    script.write_text(
+        "import json, resource\n"
+        "import numpy as np\n"
+        "from lesson import Scene, Sphere, Triangle\n"
+        "from lesson.tracer import allocator\n"
+        "big = Scene([Triangle([-1, -1, 0], [1, -1, 0], [0, 1, 0])])\n"
+        "small = Scene([Sphere([0, 0, 0], 1), Sphere([2.5, 0, 0], 1)])\n"
+        "rng = np.random.default_rng(6)\n"
+        "n = 1_000_000\n"
+        "o = np.column_stack([rng.uniform(-1, 1, (n, 2)), np.full(n, -3.0)])\n"
+        "d = np.tile([0, 0, 1.0], (n, 1))\n"
+        "o2 = np.tile([1.25, 0.3, -6.0], (20000, 1))\n"
+        "d2 = np.array([0, 0, 1.0]) + 0.08 * rng.standard_normal((20000, 3))\n"
+        "faults = []\n"
+        "for _ in range(4):\n"
+        "    small.trace_many(o2, d2, 10)\n"
+        "    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "    events = len(big.trace_many(o, d, 1).flat_hits)\n"
+        "    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n"
+        "print(json.dumps([allocator.keep_freed(), faults, events]))\n"
+    )
+    kept, faults, events = _run_json(script)
+    if not kept:
+        pytest.skip("not glibc: lesson leaves the allocator alone")
+    assert events > 400_000  # half the rays hit the triangle
+    assert faults[0] > 5000  # the first call's pages are new
+    assert max(faults[1:]) < 100, f"{faults} page faults a call"
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])

@@ -569,6 +569,9 @@ class Scene:
                 view[...] = x
             del chunk, faces, view  # (no view of the answer's arrays when they grow)
         points, dirs, hits, events, faces = fields if grown is None else grown.done()
+        # What the answer holds, which the next call is likely to take again: kept when freed.
+        held = (o, d, points, dirs, hits, events, faces, count)
+        allocator.keep_freed(sum(x.nbytes for x in held))
         kept = np.minimum(count, 1) if keep == "last" else None
         return Paths(points, dirs, hits, events, count, o, d, kept, faces, wavelength,
                      None if seed < 0 else int(seed), self)  # fmt: skip
