@@ -307,11 +307,13 @@ def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
 
 @pytest.mark.parametrize("k", range(3))
 @pytest.mark.parametrize("method", ["watertight", "moller-trumbore"])
-def test_the_numpy_backends_face_searches_are_brute_forces(k, method):
+def test_the_numpy_backends_face_searches_are_brute_forces(k, method, monkeypatch):
     """The numpy backend finds the face at a hit's t (`Mesh._faces_at`) and the next
     hit of a ray that has just left the mesh (`Mesh._again`) with the BVH
     (`bvh.faces_at_many`, `again_many`): the same faces and t as brute force, on rays
-    through vertices shared by several faces and on a mirror's inside."""
+    through vertices shared by several faces and on a mirror's inside. (Without
+    numba the tree is searched from BVH_MIN_FACES_PYTHON faces: here from any.)"""
+    monkeypatch.setattr(mesh_kind, "BVH_MIN_FACES_PYTHON", 0)
     mesh, o, d = _at_vertices(k, seed=10 + k)
     if k == 2:  # the icosphere's vertices also from inside: reflected, they meet it again
         aim = o + d

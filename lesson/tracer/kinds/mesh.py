@@ -56,23 +56,17 @@ from ...material import as_glass
 from .base import Surface
 from .triangle import _inside
 
-# The crossover (benchmarks/mesh_crossover.py, this shared 2-core machine, 2e3
-# random rays at random soups, Mrays/s, the four-wide BVH): compiled, the BVH wins
-# from 2 faces on (22.0 vs 16.8 at 2 faces, 15.4 vs 2.1 at 16, 3.6 vs 0.034 at 1024:
-# its root box alone culls the rays that miss); without numba, the BVH run as Python
-# passes the chunked numpy brute force between 2 and 4 faces (0.53 vs 0.50 at 4,
-# 0.51 vs 0.25 at 8, 0.36 vs 0.002 at 1024; 8 keeps a margin). But that column was
-# timed with numba installed, a Python loop over the compiled search: as plain Python
-# (LESSON_NUMBA=0) the tree's first search loses to brute force below a few hundred
-# faces (222 vs 24 us a ray at 20 faces, 344 vs 280 at 320; issue 10's note). To be
-# measured again and raised.
+# The crossover (benchmarks/mesh_crossover.py, this shared 2-core machine, rays aimed
+# at random soups, Mrays/s). Compiled, the BVH ties brute force at 2 faces (7.3 vs
+# 7.6) and wins from 4 (7.4 vs 4.8; 5.3 vs 1.3 at 16, 1.7 vs 0.032 at 1024); on rays
+# that miss, its root box alone culls them. Without numba the tree's searches run as
+# plain Python, about 80-200 us a ray whatever the mesh, where numpy's brute force
+# costs about 0.6 us a face: brute force wins below about 150 faces (0.028 vs 0.010
+# at 64, 0.011 vs 0.009 at 128), the tree from about 190 (0.0095 vs 0.010-0.013 at
+# 192, 0.0075 vs 0.012 at 256, 0.0017 vs 0.0076 at 1024). Both the first search and
+# the face at a hit's t (`_faces_at`; `_again` is a first search) cross there.
 BVH_MIN_FACES = 2
-BVH_MIN_FACES_PYTHON = 8
-# Without numba, the face at a hit's t and the search after leaving a mesh (`_faces_at`,
-# `_again`) go to the tree as plain Python from this many faces: about 90-150 us a ray
-# whatever the mesh, where numpy's brute force takes about 1.1 us a face (24 us at 20
-# faces, 89 at 80, 353 at 320, 1461 at 1280; /tmp/pycross.py in issue 10's note).
-BVH_SEARCH_PYTHON = 256
+BVH_MIN_FACES_PYTHON = 192
 CHUNK = 16384  # ray-face pairs per numpy chunk
 SPAWN_ULPS = 16  # as lesson.tracer.scene.SPAWN_ULPS (kinds sit below the scene)
 
@@ -226,12 +220,11 @@ class Mesh(Surface):
         t, k = self._nearest(np.asarray(o), np.asarray(d), method, skip)
         return t, np.where(k >= 0, self.face_index[np.maximum(k, 0)], -1)
 
-    def _big(self, python=BVH_MIN_FACES_PYTHON):
-        """Whether the mesh is searched with its BVH (the crossover: see BVH_MIN_FACES;
-        without numba from `python` faces)."""
+    def _big(self):
+        """Whether the mesh is searched with its BVH (the crossover: see BVH_MIN_FACES)."""
         from ..engine import triangle as kernel
 
-        return len(self) >= (BVH_MIN_FACES if kernel.COMPILED else python)
+        return len(self) >= (BVH_MIN_FACES if kernel.COMPILED else BVH_MIN_FACES_PYTHON)
 
     def _flat(self, dtype):
         """`bvh(dtype)` flattened for the searches (`engine.bvh.flatten`), with the faces'
@@ -318,7 +311,7 @@ class Mesh(Surface):
         found with the BVH where the mesh has one (`bvh.faces_at_many`; a ray for which
         no face gives t exactly, which the same kernel never leaves, by brute force)."""
         n = len(o)
-        if self._big(BVH_SEARCH_PYTHON):
+        if self._big():
             from ..engine import bvh
             from ..engine import triangle as kernel
 
@@ -395,7 +388,7 @@ class Mesh(Surface):
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
         delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
         n = len(p1)
-        if p1.dtype == np.float64 and self._big(BVH_SEARCH_PYTHON):
+        if p1.dtype == np.float64 and self._big():
             # The tree's search with the same rule, as the compiled tracer's. (Float32
             # rays keep brute force: its planes are the float64 faces', the tree's
             # vertices are rounded to float32.)
