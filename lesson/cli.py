@@ -1,4 +1,4 @@
-"""The command line: `python -m lesson trace SCENE.json`, `render` and `report`.
+"""The command line: `python -m lesson trace SCENE.json`, `render`, `report` and `compile`.
 
     python -m lesson trace examples/exercise4.json            # the table, 4 decimals
     python -m lesson trace examples/exercise4.json --json     # machine-readable
@@ -8,6 +8,7 @@
     python -m lesson tree scene.json --wavelength 486.13      # the ray tree and its power
     python -m lesson render exercise6 --out picture.png       # a picture of the scene
     python -m lesson report --quick                           # error against run time
+    python -m lesson compile                                  # numba's first compile, once
 
 Bad input (a malformed scene file, a zero direction, an option out of range)
 is one line on stderr naming the file or the option, and exit status 2; see
@@ -31,6 +32,12 @@ The report needs mpmath; without it, it says so in one line,
 `error: the report needs mpmath: pip install "lesson[report]"`, exit status 2.
 Its `--out DIR` is checked before the run starts; without matplotlib the plot
 is skipped with a note.
+
+`compile` compiles the numba engine (`lesson.tracer.precompile`), which a
+fresh install otherwise does at its first trace (about 35 s in all on the course's
+machine): run once after installing, as the user who will run the notebooks. It
+prints each step's time and where numba keeps the code; without numba, that
+there is nothing to compile.
 
 Exit status: 0 done, 2 bad input (or an internal error: one line that says it
 is a bug in lesson; LESSON_DEBUG=1 shows the traceback), 130 interrupted
@@ -136,6 +143,7 @@ def build_parser():
     report = sub.add_parser("report", help="error against run time of every method")
     report_arguments(report)
     render_arguments(sub.add_parser("render", help="render a picture of a scene file as a PNG"))
+    sub.add_parser("compile", help="compile the numba engine now, rather than at the first trace")
     return parser
 
 
@@ -169,6 +177,8 @@ def _run(argv, state):
             return _tree(args)
         if args.command == "render":
             return run_render(args)
+        if args.command == "compile":
+            return _compile()
         return run_report(args)
     except InputError as e:
         _say(f"error: {e}")
@@ -241,6 +251,27 @@ def _trace(args):
         else:
             out.write(f"{len(result)} bounce(s); object k is the k-th in the file\n")
             out.write(result.table(args.digits) + "\n")
+    return 0
+
+
+def _compile():
+    from .tracer.precompile import cache_folder, compile_all
+
+    with output() as out:
+
+        def say(what, seconds):
+            if out is not None:
+                out.write(f"{what}: {seconds:.1f} s\n")
+                out.flush()
+
+        steps = compile_all(say)
+        if out is None:
+            return 0
+        if not steps:
+            out.write("numba is not installed (or LESSON_NUMBA=0): nothing to compile\n")
+        else:
+            total = sum(seconds for _, seconds in steps)
+            out.write(f"done in {total:.1f} s; numba keeps the code in {cache_folder()}\n")
     return 0
 
 
