@@ -34,10 +34,10 @@ Its `--out DIR` is checked before the run starts; without matplotlib the plot
 is skipped with a note.
 
 `compile` compiles the numba engine (`lesson.tracer.precompile`), which a
-fresh install otherwise does at its first trace (about 35 s in all on the course's
-machine): run once after installing, as the user who will run the notebooks. It
-prints each step's time and where numba keeps the code; without numba, that
-there is nothing to compile.
+fresh install otherwise does bit by bit at its first traces (about a minute in
+all on the course's machine): run it once after installing, as the user who
+will run the notebooks. It prints each step's time and where numba keeps the
+code; without numba, that there is nothing to compile.
 
 Exit status: 0 done, 2 bad input (or an internal error: one line that says it
 is a bug in lesson; LESSON_DEBUG=1 shows the traceback), 130 interrupted

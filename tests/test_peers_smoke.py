@@ -42,3 +42,25 @@ def test_python_loop_matches_lesson(peers):
 def test_unknown_family_refused(peers):
     with pytest.raises(SystemExit):
         peers.main(["--smoke", "--only", "povray"])
+
+
+def test_mesh_crossover_runs():
+    """benchmarks/mesh_crossover.py runs (with numba, its plain-Python columns in a
+    child with LESSON_NUMBA=0): a row of rates per face count, those without numba
+    measured whether numba is installed or not."""
+    import os
+    import subprocess
+    import sys
+
+    script = PEERS.parent / "mesh_crossover.py"
+    env = {**os.environ, "PYTHONPATH": str(PEERS.parents[1])}
+    out = subprocess.run([sys.executable, str(script), "--rays", "60", "--faces", "2,8"],
+                         capture_output=True, text=True, env=env, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line.split() for line in out.stdout.splitlines()[2:]]
+    assert [row[0] for row in rows] == ["2", "8"]
+    for row in rows:
+        rates = [float(x) for x in row[1:]]
+        assert len(rates) == 5
+        python_columns = rates[2:]  # numpy brute force, the tree as Python: always measured
+        assert all(r > 0 for r in python_columns), row
