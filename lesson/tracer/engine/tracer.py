@@ -378,8 +378,14 @@ def _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, even
     xyz[0, 0], xyz[0, 1], xyz[0, 2] = ox, oy, oz
     xyz[1, 0], xyz[1, 1], xyz[1, 2] = dx, dy, dz
     ids, count = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-    trace_range(0, 1, xyz[0:1], xyz[1:2], geom, info, glass, 0, ids, seed, spawn, t_min,
-                extent, delta_f, gamma, max_bounces, False, f32, xyz[2 : 2 + rows],
+    # The range (0, 1), the stride (0) and keep_last (False) as values worked out at
+    # run time: typed as the literals they are, they made numba compile trace_range
+    # a second time for this caller (13 s cold), where the many-rays tracer's serves.
+    # (Python ints and bools without numba, where numpy scalars would be slow.)
+    zero = rows - rows
+    one, keep_last = zero + 1, zero > 0
+    trace_range(zero, one, xyz[0:1], xyz[1:2], geom, info, glass, zero, ids, seed, spawn, t_min,
+                extent, delta_f, gamma, max_bounces, keep_last, f32, xyz[2 : 2 + rows],
                 xyz[2 + rows :], ints[:rows], events, count, mesh_f, mesh_i, n_nodes, n_faces,
                 ints[rows:])  # fmt: skip
     k = count[0]
