@@ -283,7 +283,7 @@ def _at_vertices(k, seed, count=300):
 
 
 @pytest.mark.parametrize("k", range(3))
-def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
+def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k, monkeypatch):
     """The BVH (compiled and as Python), compiled brute force and numpy's brute force
     find the same t and face for rays through shared vertices: a face hit at the
     best t exactly is never pruned by its box, whose entry t rounds differently."""
@@ -299,9 +299,10 @@ def test_every_search_gives_a_tie_at_a_vertex_to_the_lower_face(k):
     for t, f in ((t1, f1), (t3, f3)):
         np.testing.assert_array_equal(t, t2)
         np.testing.assert_array_equal(f, f2)
-    py = getattr(bvh.nearest_many, "py_func", bvh.nearest_many)
-    m = 40  # the BVH as plain Python: a few rays
-    t4, f4 = py(*tree, scalar.WATERTIGHT, o[:m], d[:m], tm[:m], skip[:m])
+    # The search's loop as Python (its search compiled where numba is), for a few rays.
+    monkeypatch.setattr(bvh, "_search_many", getattr(bvh._search_many, "py_func", bvh._search_many))
+    m = 40
+    t4, f4 = bvh.nearest_many(*tree, scalar.WATERTIGHT, o[:m], d[:m], tm[:m], skip[:m])
     np.testing.assert_array_equal(f4, f2[:m])
 
 

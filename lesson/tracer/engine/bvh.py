@@ -13,7 +13,8 @@ the faces as given, which skip degenerate ones); the first four arguments are
 several meshes in one tree `pack([mesh.bvh(dtype) for mesh in meshes])` ->
 (BVH, roots), mesh j's tree starting at node roots[j].
 `nearest_many(..., o (N, 3), d (N, 3), t_max (N,), skip (N,), f32, t_min)` -> (t (N,), face (N,))
-loops it over rays. Both numba-compiled when numba is present (see
+loops it over rays (as do `faces_at_many` and `again_many`, all three through one
+compiled loop). Compiled by numba when numba is present (see
 `lesson.tracer.engine.triangle`), else plain Python.
 
 Layout (`build(q1, q2, q3)` returns a `BVH` with these arrays): a tree of up to
@@ -686,9 +687,13 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
 
 
 @jit
-def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip, f32=False,
-                 t_min=0.0):  # fmt: skip
-    """`bvh_nearest` of each ray o[i] + t d[i] (the tree `BVH.flat`): (t (N,), face (N,))."""
+def _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_min, t_max, skip, delta,
+                 p1, side, f32):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i], t_min[i] < t < t_max[i], without face
+    skip[i] and, where delta[i] >= 0, its rule for a ray that has just left the mesh
+    at p1[i] to side[i]: (t (N,), face (N,)). The one loop behind `nearest_many`,
+    `faces_at_many` and `again_many` (one compiled search, not three), which pass
+    every argument as a float64 or int64 array and f32 as a bool."""
     n = o.shape[0]
     t = np.empty(n, dtype=np.float64)
     face = np.empty(n, dtype=np.int64)
@@ -696,52 +701,60 @@ def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip,
     for i in range(n):
         t[i], face[i] = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id,
                                     float(o[i, 0]), float(o[i, 1]), float(o[i, 2]),
-                                    float(d[i, 0]), float(d[i, 1]), float(d[i, 2]), t_max[i],
-                                    skip[i], f32, 0, -1.0, 0, 0.0, 0.0, 0.0, 0.0, t_min,
-                                    stack)  # fmt: skip
+                                    float(d[i, 0]), float(d[i, 1]), float(d[i, 2]),
+                                    float(t_max[i]), int(skip[i]), f32, 0, float(delta[i]), 0,
+                                    float(p1[i, 0]), float(p1[i, 1]), float(p1[i, 2]),
+                                    float(side[i]), float(t_min[i]), stack)  # fmt: skip
     return t, face
 
 
-@jit
+def _floats(x, n=None):
+    """x as a contiguous float64 array (a number broadcast to n)."""
+    if n is not None:
+        return np.full(n, float(x))
+    return np.ascontiguousarray(x, dtype=np.float64)
+
+
+def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip, f32=False,
+                 t_min=0.0):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i] (the tree `BVH.flat`), t_min < t < t_max[i],
+    without face skip[i]: (t (N,), face (N,))."""
+    o = _floats(o)
+    n = len(o)
+    return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
+                        _floats(t_min, n), _floats(t_max),
+                        np.ascontiguousarray(skip, dtype=np.int64), _floats(-1.0, n), o,
+                        _floats(0.0, n), bool(f32))  # fmt: skip
+
+
 def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False):
     """The face whose t is exactly t[i] for each ray o[i] + t d[i] (the lowest of equal
     ones, as brute force finds it), -1 where t is not finite or no face gives it: (N,).
-    The search is `bvh_nearest` between the floats either side of t[i]."""
-    n = o.shape[0]
-    face = np.full(n, -1, dtype=np.int64)
-    stack = new_stack()
-    for i in range(n):
-        ti = float(t[i])
-        if not ti < INF:  # (inf, or NaN)
-            continue
-        below, above = float(np.nextafter(ti, -INF)), float(np.nextafter(ti, INF))
-        tf, f = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, float(o[i, 0]),
-                            float(o[i, 1]), float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
-                            float(d[i, 2]), above, -1, f32, 0, -1.0, 0, 0.0, 0.0, 0.0, 0.0,
-                            below, stack)  # fmt: skip
-        if tf == ti:
-            face[i] = f
-    return face
+    The search is `bvh_nearest` between the floats either side of t[i] (an empty
+    range where t is not finite)."""
+    o, t = _floats(o), _floats(t)
+    n = len(o)
+    finite = t < np.inf  # (not inf, not NaN)
+    below = np.where(finite, np.nextafter(t, -np.inf), np.inf)
+    above = np.where(finite, np.nextafter(t, np.inf), -np.inf)
+    tf, face = _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d), below,
+                            above, np.full(n, -1, dtype=np.int64), _floats(-1.0, n), o,
+                            _floats(0.0, n), bool(f32))  # fmt: skip
+    return np.where(finite & (tf == t), face, -1)
 
 
-@jit
 def again_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, p1, delta, inward,
                f32=False):  # fmt: skip
     """`bvh_nearest` of each ray o[i] + t d[i] that has just left the mesh at p1[i]: the
     faces whose plane passes within delta[i] of p1[i] and that the ray leaves to the same
     side as the face it left (d . n < 0 there when inward[i]) are skipped. The tree
     flattened with the faces' unit normals (`flatten`). t (N,), +inf for none."""
-    n = o.shape[0]
-    t = np.full(n, INF)
-    stack = new_stack()
-    for i in range(n):
-        side = -1.0 if inward[i] else 1.0
-        t[i] = bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, float(o[i, 0]),
-                           float(o[i, 1]), float(o[i, 2]), float(d[i, 0]), float(d[i, 1]),
-                           float(d[i, 2]), INF, -1, f32, 0, float(delta[i]), 0,
-                           float(p1[i, 0]), float(p1[i, 1]), float(p1[i, 2]), side, 0.0,
-                           stack)[0]  # fmt: skip
-    return t
+    o = _floats(o)
+    n = len(o)
+    side = np.where(np.asarray(inward, dtype=bool), -1.0, 1.0)
+    return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
+                        _floats(0.0, n), _floats(np.inf, n), np.full(n, -1, dtype=np.int64),
+                        _floats(delta), _floats(p1), side, bool(f32))[0]  # fmt: skip
 
 
 @jit
