@@ -3,10 +3,10 @@
 numba compiles each entry point of the engine the first time a process calls
 it, and keeps the machine code on disk (`cache=True`). So only the very first
 process after an install waits, at each entry point it reaches: on the course's
-machine 14 s at its first `Scene.trace`, as long again at a first float32 ray,
-11-12 s at a first `trace_many` of each dtype, 11 s at a mesh in the numpy
-backend and 8 s at a mesh of 4096 faces or more (70 s in all), where a later
-process loads all of them in under a second. `compile_all()` makes that first process a
+machine 14-18 s at its first `Scene.trace`, as long again at a first float32 ray,
+5-7 s at a first `trace_many` of each dtype, 7 s at a mesh in the numpy backend
+and 6-8 s at a mesh of 4096 faces or more (about a minute in all), where a
+later process loads all of them in under a second. `compile_all()` makes that first process a
 command that an instructor runs once, after installing, as the user the
 notebooks will run as (numba's cache sits beside the package's sources, or in
 that user's cache folder where those cannot be written; NUMBA_CACHE_DIR
