@@ -387,11 +387,13 @@ def test_a_large_answers_pages_are_used_again_after_other_calls(tmp_path):
         "    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n"
         "print(json.dumps([allocator.keep_freed(), faults, events]))\n"
     )
-    kept, faults, events = _run_json(script)
+    # 4 KiB pages, whose faults count the pages (numpy asks for huge ones otherwise).
+    kept, faults, events = _run_json(script, NUMPY_MADVISE_HUGEPAGE="0")
     if not kept:
         pytest.skip("not glibc: lesson leaves the allocator alone")
+    if faults[0] < 5000:  # the first call's 75 MB are new pages, unless huge ones
+        pytest.skip(f"{faults[0]} faults for 75 MB of new memory: huge pages, the test cannot tell")
     assert events > 400_000  # half the rays hit the triangle
-    assert faults[0] > 5000  # the first call's pages are new
     assert max(faults[1:]) < 100, f"{faults} page faults a call"
 
 
