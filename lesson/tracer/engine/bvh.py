@@ -708,10 +708,8 @@ def _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_min, t_max
     return t, face
 
 
-def _floats(x, n=None):
-    """x as a contiguous float64 array (a number broadcast to n)."""
-    if n is not None:
-        return np.full(n, float(x))
+def _floats(x):
+    """x as a contiguous float64 array (the compiled loop's one signature)."""
     return np.ascontiguousarray(x, dtype=np.float64)
 
 
@@ -722,9 +720,9 @@ def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip,
     o = _floats(o)
     n = len(o)
     return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
-                        _floats(t_min, n), _floats(t_max),
-                        np.ascontiguousarray(skip, dtype=np.int64), _floats(-1.0, n), o,
-                        _floats(0.0, n), bool(f32))  # fmt: skip
+                        np.full(n, float(t_min)), _floats(t_max),
+                        np.ascontiguousarray(skip, dtype=np.int64), np.full(n, -1.0), o,
+                        np.zeros(n), bool(f32))  # fmt: skip
 
 
 def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False):
@@ -738,8 +736,8 @@ def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=Fals
     below = np.where(finite, np.nextafter(t, -np.inf), np.inf)
     above = np.where(finite, np.nextafter(t, np.inf), -np.inf)
     tf, face = _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d), below,
-                            above, np.full(n, -1, dtype=np.int64), _floats(-1.0, n), o,
-                            _floats(0.0, n), bool(f32))  # fmt: skip
+                            above, np.full(n, -1, dtype=np.int64), np.full(n, -1.0), o,
+                            np.zeros(n), bool(f32))  # fmt: skip
     return np.where(finite & (tf == t), face, -1)
 
 
@@ -753,7 +751,7 @@ def again_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, p1, delta, inw
     n = len(o)
     side = np.where(np.asarray(inward, dtype=bool), -1.0, 1.0)
     return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
-                        _floats(0.0, n), _floats(np.inf, n), np.full(n, -1, dtype=np.int64),
+                        np.zeros(n), np.full(n, np.inf), np.full(n, -1, dtype=np.int64),
                         _floats(delta), _floats(p1), side, bool(f32))[0]  # fmt: skip
 
 

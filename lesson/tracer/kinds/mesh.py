@@ -315,9 +315,9 @@ class Mesh(Surface):
             from ..engine import bvh
             from ..engine import triangle as kernel
 
-            o64, d64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d))
-            k = bvh.faces_at_many(*self._flat(o.dtype), kernel.METHOD_IDS[method], o64, d64,
-                                  t.astype(np.float64), o.dtype == np.float32)  # fmt: skip
+            # (the searches take the rays as float64 arrays themselves)
+            k = bvh.faces_at_many(*self._flat(o.dtype), kernel.METHOD_IDS[method], o, d, t,
+                                  o.dtype == np.float32)  # fmt: skip
             rest = np.flatnonzero(k < 0)
         else:
             k, rest = np.full(n, -1, dtype=np.int64), np.arange(n)
@@ -395,9 +395,8 @@ class Mesh(Surface):
             from ..engine import bvh
             from ..engine import triangle as kernel
 
-            o64, d64, p64 = (np.ascontiguousarray(x, dtype=np.float64) for x in (o, d, p1))
-            return bvh.again_many(*self._flat(np.float64), kernel.METHOD_IDS[method], o64, d64,
-                                  p64, delta.astype(np.float64), np.asarray(inward, dtype=bool))  # fmt: skip
+            return bvh.again_many(*self._flat(np.float64), kernel.METHOD_IDS[method], o, d, p1,
+                                  delta, inward)  # fmt: skip
         return self._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf),
                                  delta=delta.astype(np.float64), p1=p1, inward=inward)[0]  # fmt: skip
 
