@@ -6,9 +6,9 @@ process after an install waits, at each entry point it reaches: on the course's
 machine 14-18 s at its first `Scene.trace`, as long again at a first float32 ray,
 5-7 s at a first `trace_many` of each dtype, 7 s at a mesh in the numpy backend
 and 6-8 s at a mesh of 4096 faces or more (about a minute in all), where a
-later process loads all of them in under a second. `compile_all()` makes that first process a
-command that an instructor runs once, after installing, as the user the
-notebooks will run as (numba's cache sits beside the package's sources, or in
+later process loads all of them in under a second. `compile_all()` makes that
+first process a command that an instructor runs once, after installing, as the
+user the notebooks will run as (numba's cache sits beside the package's sources, or in
 that user's cache folder where those cannot be written; NUMBA_CACHE_DIR
 chooses another).
 
