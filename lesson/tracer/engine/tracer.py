@@ -8,7 +8,12 @@ inwards met again only at its far root taken from p1; the backed-up origin
 p1 - delta v0, the offset origin rounded away with nextafter, or t_min.
 `trace_rays` runs it over rays with `prange`: each ray is independent, so the
 answers do not depend on the number of threads (numba's own setting,
-`numba.set_num_threads` or NUMBA_NUM_THREADS).
+`numba.set_num_threads` or NUMBA_NUM_THREADS). For a block of `LANES_MIN` rays
+or more (float64, compiled), the first segments' watertight triangle tests come
+from `lanes.watertight_first`, every ray of the block at each triangle in one
+vector loop, with the scalar test's bits (exercise 4's 1e6 first hits went from
+about 105 to 80 ns a ray); later segments start where each ray's last ended and
+are tested one ray at a time.
 
 The scene comes packed (`pack`), both flattened (rows of views would cost
 reference counting in the inner loop): `geom` (M, 12) float64 holds each object's
@@ -38,6 +43,7 @@ import numpy as np
 
 from . import bvh as _bvh
 from . import kernels as k
+from . import lanes as _lanes
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, framed_tuv, jit, ray_frame
 
 SPHERE, PLANE, TRIANGLE, MESH = 0, 1, 2, 3
@@ -54,6 +60,8 @@ EXCLUDE, OFFSET, T_MIN = 0, 1, 2
 WATERTIGHT = METHOD_IDS["watertight"]
 REFLECT, REFRACT, TIR = 0, 1, 2
 WIDTH = 12
+# Rays from which a block's first segments go through `lanes` (a vector's worth).
+LANES_MIN = 8
 
 if COMPILED and os.environ.get("LESSON_NUMBA", "") != "0":
     from numba import literally, njit, prange
@@ -169,9 +177,17 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     _, _, _, _, at_normals, _, _, at_given = _bvh.layout(n_nodes, n_faces)
     # Triangles share the reciprocals of the ray's direction (for their boxes) and its
     # frame (`triangle.ray_frame`): worked out once a segment, if the scene has any.
-    triangles = False
+    triangles, watertight = False, False
     for j in range(len(info) // 3):
         triangles = triangles or info[3 * j] == TRIANGLE
+        watertight = watertight or (info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT)
+    # The first segment's watertight tests, all the block's rays at a triangle at once
+    # (`lanes`): compiled float64 only, and for enough rays to fill the vector units.
+    lanes = COMPILED and watertight and not f32 and i1 - i0 >= LANES_MIN
+    if lanes:
+        first, column = _lanes.watertight_first(o, d, i0, i1, geom, info)
+    else:  # never read
+        first, column = np.empty((0, 0)), np.empty(0, dtype=np.int64)
     for i in range(i0, i1):
         ox, oy, oz = float(o[i, 0]), float(o[i, 1]), float(o[i, 2])
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
@@ -185,7 +201,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
             # The triangles' ray frame, worked out at the first whose box the ray enters.
             framed, ev, vx, vy, vz, kz, swap, sx, sy, sz = (False, 0, 0.0, 0.0, 0.0, 0, False,
                                                             0.0, 0.0, 0.0)  # fmt: skip
-            if triangles:
+            if triangles and not (lanes and n_events == 0):
                 ix, iy, iz = _bvh._recip(dx), _bvh._recip(dy), _bvh._recip(dz)
             else:  # never read
                 ix, iy, iz = 0.0, 0.0, 0.0
@@ -219,6 +235,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         frame = k.sphere_frame(method, p1x, p1y, p1z, dx, dy, dz, geom[g],
                                                geom[g + 1], geom[g + 2], geom[g + 3], f32)  # fmt: skip
                         t = k.sphere_roots_in(method, frame, f32)[1]
+                elif kind == TRIANGLE and lanes and n_events == 0 and column[j] >= 0:
+                    t = _ahead(first[column[j], i - i0], t_min)
                 elif kind == SPHERE:
                     t, frame = k.sphere_first(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
                                               geom[g + 2], geom[g + 3], t_min, f32)  # fmt: skip
@@ -327,6 +345,12 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
 BLOCK = 64
 
 
+@jit
+def _block(n):
+    """The rays per call of trace_range when tracing n rays."""
+    return max(1, min(BLOCK, n // (4 * BLOCK)))
+
+
 @_parallel
 def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh_f,
@@ -336,7 +360,7 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
     literally(f32)
     n = len(o)
-    block = max(1, min(BLOCK, n // (4 * BLOCK)))
+    block = _block(n)
     for b in prange((n + block - 1) // block):
         trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,

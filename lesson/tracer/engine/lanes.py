@@ -1,0 +1,205 @@
+"""The first segment of a block of rays against each triangle at once, for the vector units.
+
+    watertight_first(o, d, i0, i1, geom, info) -> (first (T, i1 - i0), column (M,))
+
+`trace_range` follows one ray at a time to its end. But every ray of a block
+starts where it was given, so the first segment's watertight tests of the
+block's rays against one triangle do not depend on one another: here they are
+one loop over the rays per triangle, without a branch in its body, which LLVM
+compiles to vector code (8 rays an instruction with AVX-512, 4 with AVX2).
+first[c, i - i0] is the t of `triangle.framed_tuv` (watertight, float64) for
+ray i of o, d (N, 3) and the triangle of column c, the scene's watertight
+triangles in their order in the packed `geom` and `info`; column[j] is the
+column of packed row j, -1 for the other objects.
+
+The arithmetic is that of `triangle._clear_miss`, `_scaled9` and `_watertight`,
+the same operations in the same order, so the same bits (tests/test_lanes.py
+compares them on the catalogue's triangle cases and on random ones). The ray's
+frame comes from `triangle.ray_frame` itself. What the loop cannot do without
+a branch, it flags: a difference that overflows, a power of two outside
+float64's normal range (vertices or t far beyond 2**300, or far within
+2**-300); those few rays are tested again by `framed_tuv` after the loop.
+
+Compiled with numpy's error model (a division by 0 gives inf, as IEEE says,
+where Python's model checks each division for 0 and raises: a branch that
+keeps LLVM from vectorising). Without numba, plain Python (the tracer then
+does not call it: one ray at a time is faster there).
+"""
+
+import math
+
+import numpy as np
+
+from .triangle import (
+    _POW2,
+    COMPILED,
+    INF,
+    MISS_FLOOR,
+    MISS_MARGIN,
+    MISS_RANGE,
+    MISS_SLACK,
+    TOP64,
+    WATERTIGHT,
+    _bits,
+    _permute,
+    framed_tuv,
+    jit,
+    ray_frame,
+)
+
+TRIANGLE, WIDTH = 2, 12  # engine.tracer's (it imports this module)
+
+if COMPILED:
+    from numba import njit
+
+    def _vector(fn):
+        return njit(cache=True, error_model="numpy")(fn)
+
+else:
+
+    def _vector(fn):
+        return fn
+
+
+@jit
+def _exponent(big):
+    """(e, ok): `triangle._exp(big)` for a normal float64 big (ok), without a branch."""
+    if COMPILED:
+        b = (_bits(big) >> 52) & 0x7FF
+        return b - 1022, (b > 0) & (b < 0x7FF)
+    ok = big != 0 and math.isfinite(big) and abs(big) >= 2.0**-1022
+    return (math.frexp(big)[1] if ok else 0), ok
+
+
+@jit
+def _pow2(n):
+    """(2**n, ok): `triangle._ldexp(x, n)` is x * 2**n when ok (n within the table)."""
+    ok = (n >= -1022) & (n <= 1023)
+    return _POW2[min(max(n, -1022), 1023) + 1022], ok
+
+
+@jit
+def _abs_max3(a, b, c):
+    m = abs(a)
+    m = abs(b) if abs(b) > m else m
+    return abs(c) if abs(c) > m else m
+
+
+@jit
+def _edges(sx, sy, aa, ab, akz, ba, bb, bkz, ca, cb, ckz):
+    """The edge functions (u, v, w) of the vertices a, b, c sheared by the ray's frame."""
+    Ax, Ay = aa - sx * akz, ab - sy * akz
+    Bx, By = ba - sx * bkz, bb - sy * bkz
+    Cx, Cy = ca - sx * ckz, cb - sy * ckz
+    return Bx * Cy - By * Cx, Cx * Ay - Cy * Ax, Ax * By - Ay * Bx
+
+
+@_vector
+def _frame_lanes(dx, dy, dz, sx, sy, sz, kz, swap, ev, flag):
+    """`triangle.ray_frame` of the directions (dx, dy, dz)[i] (float64): (sx, sy, sz,
+    kz, swap, ev)[i]; flag[i] where its powers of two leave the table."""
+    for i in range(len(flag)):
+        e, ok_e = _exponent(_abs_max3(dx[i], dy[i], dz[i]))
+        scale, ok_scale = _pow2(-e)
+        vx, vy, vz = dx[i] * scale, dy[i] * scale, dz[i] * scale
+        # `triangle._shear`: the largest |component| last, x and y swapped if it is < 0.
+        k = 0
+        k = 1 if abs(vy) > abs(vx) else k
+        k = 2 if abs(vz) > abs(vy if k == 1 else vx) else k
+        w_ = (vx if k == 0 else (vy if k == 1 else vz)) < 0
+        va, vb, vkz = _permute(k, w_, vx, vy, vz)
+        s = 1 / vkz
+        sx[i], sy[i], sz[i] = va * s, vb * s, s
+        kz[i], swap[i], ev[i] = k, w_, e
+        flag[i] = not (ok_e & ok_scale)
+
+
+@_vector
+def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
+    """t[i] for the rays of origin (ox, oy, oz)[i] and frame (sx, sy, sz, kz, swap,
+    ev)[i] against the triangle q (9,); flag[i] where the scalar test must decide."""
+    q1x, q1y, q1z, q2x, q2y, q2z, q3x, q3y, q3z = (q[0], q[1], q[2], q[3], q[4], q[5], q[6],
+                                                   q[7], q[8])  # fmt: skip
+    for i in range(len(t)):
+        k, w_, sxi, syi = kz[i], swap[i] != 0, sx[i], sy[i]
+        # The differences q - o, permuted into the ray's frame.
+        aa, ab, akz = _permute(k, w_, q1x - ox[i], q1y - oy[i], q1z - oz[i])
+        ba, bb, bkz = _permute(k, w_, q2x - ox[i], q2y - oy[i], q2z - oz[i])
+        ca, cb, ckz = _permute(k, w_, q3x - ox[i], q3y - oy[i], q3z - oz[i])
+        # `_clear_miss` on them as they are.
+        u, v, w = _edges(sxi, syi, aa, ab, akz, ba, bb, bkz, ca, cb, ckz)
+        s = abs(sxi) + abs(syi)
+        na = abs(aa) + abs(ab) + s * abs(akz)
+        nb = abs(ba) + abs(bb) + s * abs(bkz)
+        nc = abs(ca) + abs(cb) + s * abs(ckz)
+        top = max(na, max(nb, nc))
+        slack = MISS_SLACK * top * top + MISS_FLOOR
+        eu = MISS_MARGIN * nb * nc + slack
+        ev_ = MISS_MARGIN * nc * na + slack
+        ew = MISS_MARGIN * na * nb + slack
+        clear = (top <= MISS_RANGE) & (((u < -eu) | (v < -ev_) | (w < -ew))
+                                       & ((u > eu) | (v > ev_) | (w > ew)))  # fmt: skip
+        # `_scaled9` (no difference overflowed: else flagged) and `_watertight`.
+        big = max(_abs_max3(aa, ab, akz), max(_abs_max3(ba, bb, bkz), _abs_max3(ca, cb, ckz)))
+        eb, ok_big = _exponent(big)
+        e = eb - TOP64
+        scale, ok_scale = _pow2(-e)
+        aa, ab, akz = aa * scale, ab * scale, akz * scale
+        ba, bb, bkz = ba * scale, bb * scale, bkz * scale
+        ca, cb, ckz = ca * scale, cb * scale, ckz * scale
+        u, v, w = _edges(sxi, syi, aa, ab, akz, ba, bb, bkz, ca, cb, ckz)
+        miss = ((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0))
+        det = (u + v) + w
+        t1 = ((((u * akz) + (v * bkz)) + (w * ckz)) * sz[i]) * (1 / det)
+        hit = (not clear) & (not miss) & (det != 0) & (t1 > 0)
+        back, ok_back = _pow2(e - ev[i])
+        t[i] = t1 * back if hit else INF
+        flag[i] = not (ok_big & ok_scale & (ok_back | (not hit)) & (big < INF))
+
+
+@jit
+def watertight_first(o, d, i0, i1, geom, info):
+    """(first, column): the first segment's watertight t of rays i0 to i1 - 1 at each
+    of the scene's watertight triangles (see the module)."""
+    n, m = i1 - i0, len(info) // 3
+    column = np.full(m, -1, dtype=np.int64)
+    count = 0
+    for j in range(m):
+        if info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT:
+            column[j] = count
+            count += 1
+    # The rays as columns (contiguous rows: what the vector loops read) and their frames.
+    rays = np.empty((9, n))
+    ints = np.empty((3, n), dtype=np.int64)
+    for c in range(3):
+        for i in range(n):
+            rays[c, i], rays[3 + c, i] = o[i0 + i, c], d[i0 + i, c]
+    flag = np.empty(n, dtype=np.bool_)
+    _frame_lanes(rays[3], rays[4], rays[5], rays[6], rays[7], rays[8], ints[0], ints[1],
+                 ints[2], flag)  # fmt: skip
+    for i in range(n):
+        if flag[i]:
+            ev, _, _, _, kz, swap, sx, sy, sz = ray_frame(rays[3, i], rays[4, i], rays[5, i],
+                                                          False)  # fmt: skip
+            rays[6, i], rays[7, i], rays[8, i] = sx, sy, sz
+            ints[0, i], ints[1, i], ints[2, i] = kz, swap, ev
+    first = np.empty((count, n))
+    for j in range(m):
+        c = column[j]
+        if c < 0:
+            continue
+        q = geom[WIDTH * j : WIDTH * j + 9]
+        _watertight_lanes(rays[0], rays[1], rays[2], rays[6], rays[7], rays[8], ints[0],
+                          ints[1], ints[2], q, first[c], flag)  # fmt: skip
+        for i in range(n):
+            if flag[i]:
+                first[c, i] = _scalar(o, d, i0 + i, q)
+    return first, column
+
+
+@jit
+def _scalar(o, d, i, q):
+    """`framed_tuv`'s t (watertight, float64) of ray i at the triangle q."""
+    ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(d[i, 0], d[i, 1], d[i, 2], False)
+    return framed_tuv(WATERTIGHT, o[i, 0], o[i, 1], o[i, 2], ev, vx, vy, vz, kz, swap, sx, sy,
+                      sz, q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], False)[0]  # fmt: skip
