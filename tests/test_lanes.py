@@ -22,6 +22,9 @@ def _aimed(rng, n, scale):
     """n rays, each aimed within a few ulps of an edge or a vertex of its own random
     triangle, from near and far, all of it times `scale`: (o, d, q (n, 3, 3))."""
     q = rng.normal(size=(n, 3, 3))
+    # A tenth degenerate: a vertex repeated, or three in a line.
+    bad = rng.random(n) < 0.1
+    q[bad, 2] = q[bad, 0] + rng.choice([0.0, 0.5, 2.0], (bad.sum(), 1)) * (q[bad, 1] - q[bad, 0])
     edge = rng.integers(0, 3, n)
     s = rng.uniform(0, 1, (n, 1)) * (rng.random((n, 1)) < 0.8)  # 20 %: a vertex
     rows = np.arange(n)
@@ -69,7 +72,8 @@ def test_the_lanes_give_the_scalar_tests_bits(scale):
     read for that ray), at scales across the float range: every t the same float."""
     rng = np.random.default_rng(int(np.log2(scale)) % 997)
     n = 600
-    o, d, q = _aimed(rng, n, scale)
+    with np.errstate(over="ignore"):  # (beyond the range: such rays are dropped below)
+        o, d, q = _aimed(rng, n, scale)
     keep = np.isfinite(o).all(1) & np.isfinite(d).all(1) & np.isfinite(q).all((1, 2))
     keep &= np.abs(d).max(1) > 0
     o, d, q = o[keep], d[keep], q[keep]
@@ -127,7 +131,8 @@ def test_what_the_vector_loop_cannot_do_it_flags():
     o = rng.normal(size=(64, 3))
     q = rng.normal(size=(3, 3))
     assert not flags(o, d, q).any()
-    assert flags(o * 1e308, d, q * -1e308).all()  # the differences overflow
+    with np.errstate(over="ignore"):
+        assert flags(o * 1e308, d, q * -1e308).all()  # the differences overflow
     assert flags(o * 1e-310, d, q * 1e-310).all()  # below the normal numbers
 
 
