@@ -14,11 +14,19 @@ column of packed row j, -1 for the other objects.
 
 The arithmetic is that of `triangle._clear_miss`, `_scaled9` and `_watertight`,
 the same operations in the same order, so the same bits (tests/test_lanes.py
-compares them on the catalogue's triangle cases and on random ones). The ray's
-frame comes from `triangle.ray_frame` itself. What the loop cannot do without
-a branch, it flags: a difference that overflows, a power of two outside
-float64's normal range (vertices or t far beyond 2**300, or far within
-2**-300); those few rays are tested again by `framed_tuv` after the loop.
+compares them on the catalogue's triangle cases and on random ones), and the
+ray's frame that of `triangle.ray_frame`, worked out once for all triangles.
+What a loop cannot do without a branch, it flags: a difference that
+overflows, a power of two outside float64's normal range (vertices or t far
+beyond 2**300, or far within 2**-300); those few rays are done again by the
+scalar code after the loop.
+
+>>> o, d = np.tile([0.25, 0.25, 1.0], (8, 1)), np.tile([0.0, 0.0, -2.0], (8, 1))
+>>> geom = np.zeros(12)
+>>> geom[:9] = [0, 0, 0, 1, 0, 0, 0, 1, 0]  # one triangle in the plane z = 0
+>>> first, column = watertight_first(o, d, 0, 8, geom, np.array([TRIANGLE, WATERTIGHT, 0]))
+>>> first.tolist(), column.tolist()  # t in units of d
+([[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]], [0])
 
 Compiled with numpy's error model (a division by 0 gives inf, as IEEE says,
 where Python's model checks each division for 0 and raises: a branch that
@@ -41,6 +49,7 @@ from .triangle import (
     TOP64,
     WATERTIGHT,
     _bits,
+    _max3,
     _permute,
     framed_tuv,
     jit,
@@ -79,13 +88,6 @@ def _pow2(n):
 
 
 @jit
-def _abs_max3(a, b, c):
-    m = abs(a)
-    m = abs(b) if abs(b) > m else m
-    return abs(c) if abs(c) > m else m
-
-
-@jit
 def _edges(sx, sy, aa, ab, akz, ba, bb, bkz, ca, cb, ckz):
     """The edge functions (u, v, w) of the vertices a, b, c sheared by the ray's frame."""
     Ax, Ay = aa - sx * akz, ab - sy * akz
@@ -99,7 +101,7 @@ def _frame_lanes(dx, dy, dz, sx, sy, sz, kz, swap, ev, flag):
     """`triangle.ray_frame` of the directions (dx, dy, dz)[i] (float64): (sx, sy, sz,
     kz, swap, ev)[i]; flag[i] where its powers of two leave the table."""
     for i in range(len(flag)):
-        e, ok_e = _exponent(_abs_max3(dx[i], dy[i], dz[i]))
+        e, ok_e = _exponent(_max3(dx[i], dy[i], dz[i]))
         scale, ok_scale = _pow2(-e)
         vx, vy, vz = dx[i] * scale, dy[i] * scale, dz[i] * scale
         # `triangle._shear`: the largest |component| last, x and y swapped if it is < 0.
@@ -140,7 +142,7 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
         clear = (top <= MISS_RANGE) & (((u < -eu) | (v < -ev_) | (w < -ew))
                                        & ((u > eu) | (v > ev_) | (w > ew)))  # fmt: skip
         # `_scaled9` (no difference overflowed: else flagged) and `_watertight`.
-        big = max(_abs_max3(aa, ab, akz), max(_abs_max3(ba, bb, bkz), _abs_max3(ca, cb, ckz)))
+        big = max(_max3(aa, ab, akz), max(_max3(ba, bb, bkz), _max3(ca, cb, ckz)))
         eb, ok_big = _exponent(big)
         e = eb - TOP64
         scale, ok_scale = _pow2(-e)

@@ -11,9 +11,9 @@ answers do not depend on the number of threads (numba's own setting,
 `numba.set_num_threads` or NUMBA_NUM_THREADS). For a block of `LANES_MIN` rays
 or more (float64, compiled), the first segments' watertight triangle tests come
 from `lanes.watertight_first`, every ray of the block at each triangle in one
-vector loop, with the scalar test's bits (exercise 4's 1e6 first hits went from
-about 105 to 80 ns a ray); later segments start where each ray's last ended and
-are tested one ray at a time.
+vector loop, with the scalar test's bits (exercise 4's first hits, 2e5 rays on
+one thread, went from about 102 to 80 ns a ray); later segments start where
+each ray's last ended and are tested one ray at a time.
 
 The scene comes packed (`pack`), both flattened (rows of views would cost
 reference counting in the inner loop): `geom` (M, 12) float64 holds each object's
