@@ -68,8 +68,9 @@ def test_the_lanes_share_the_tracers_numbering():
 @needs_numba
 @pytest.mark.parametrize("scale", [2.0**-1060, 1e-300, 1e-150, 1.0, 3e7, 1e150, 1e300, 2.0**1020])
 def test_the_lanes_give_the_scalar_tests_bits(scale):
-    """Rays at random triangles' edges and vertices, one triangle per ray (its column
-    read for that ray), at scales across the float range: every t the same float."""
+    """Rays aimed at random triangles' edges and vertices, at scales across the float
+    range, each block of 40 rays against the 40 triangles they were aimed at (near
+    misses and near hits for its own, the others' anything): every t the same float."""
     rng = np.random.default_rng(int(np.log2(scale)) % 997)
     n = 600
     with np.errstate(over="ignore"):  # (beyond the range: such rays are dropped below)
