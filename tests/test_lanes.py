@@ -139,11 +139,14 @@ def test_what_the_vector_loop_cannot_do_it_flags():
 
 @needs_numba
 @pytest.mark.parametrize("spawn", ["exclude", "offset", "t_min"])
-def test_the_tracer_with_lanes_gives_what_it_gives_one_block_of_one_ray_at_a_time(spawn):
+def test_the_tracer_with_lanes_gives_what_it_gives_one_block_of_one_ray_at_a_time(
+    spawn, monkeypatch
+):
     """The many-rays tracer reads the lanes for a block of 8 rays or more, and traces
     fewer than that one at a time. 4096 rays among watertight and Moller-Trumbore
-    triangles, spheres, a plane and a mesh: traced at once (blocks of 16), and in
-    slices of 100 (blocks of one ray), every event's bits the same."""
+    triangles, spheres, a plane and a mesh: traced at once (blocks of 16), in slices
+    of 100 (blocks of one ray), and at once with the lanes off: every event's bits
+    the same."""
     rng = np.random.default_rng(9)
     objects = [Triangle(*(rng.uniform(-5, 5, 3) + rng.normal(scale=2, size=(3, 3))))
                for _ in range(6)]  # fmt: skip
@@ -167,6 +170,11 @@ def test_the_tracer_with_lanes_gives_what_it_gives_one_block_of_one_ray_at_a_tim
     assert np.array_equal(whole.count, np.concatenate([p.count for p in parts]))
     hits = whole.flat_hits
     assert len(np.unique(hits)) == len(objects)  # every object met by some ray
+    # And in the same blocks with the lanes switched off (`LANES_MAX` read at each call).
+    monkeypatch.setattr(tracer, "LANES_MAX", 0)
+    unlaned = scene.trace_many(o, d, 20)
+    assert np.array_equal(whole.count, unlaned.count)
     for name in ("flat_hits", "flat_events", "flat_faces", "flat_points", "flat_directions"):
         a, b = getattr(whole, name), np.concatenate([getattr(p, name) for p in parts])
         assert np.array_equal(a.view(np.uint8), b.view(np.uint8)), name
+        assert np.array_equal(a.view(np.uint8), getattr(unlaned, name).view(np.uint8)), name

@@ -64,3 +64,25 @@ def test_mesh_crossover_runs():
         assert len(rates) == 5
         python_columns = rates[2:]  # numpy brute force, the tree as Python: always measured
         assert all(r > 0 for r in python_columns), row
+
+
+def test_lanes_crossover_runs():
+    """benchmarks/lanes_crossover.py runs (it needs numba): a row per triangle count,
+    after checking that the lanes and the one-ray path give the same bits."""
+    import os
+    import subprocess
+    import sys
+
+    from lesson.tracer.engine import tracer
+
+    if not tracer.COMPILED:
+        pytest.skip("numba is not installed")
+    script = PEERS.parent / "lanes_crossover.py"
+    env = {**os.environ, "PYTHONPATH": str(PEERS.parents[1])}
+    out = subprocess.run([sys.executable, str(script), "--rays", "3000", "--triangles", "2,9",
+                          "--rounds", "1"], capture_output=True, text=True, env=env,
+                         timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line.split() for line in out.stdout.splitlines()[2:-1]]
+    assert [row[0] for row in rows] == ["2", "9"]
+    assert all(float(x) > 0 for row in rows for x in row[1:4])

@@ -729,6 +729,7 @@ class Scene:
             o, d, geom, info, glass.reshape(-1), stride, ids, seed, spawn, t_min, extent,
             delta_f, gamma, bounces, last, points.reshape(-1, 3), dirs.reshape(-1, 3),
             hits.reshape(-1), events.reshape(-1), count, *meshes, faces.reshape(-1),
+            tracer.LANES_MAX,
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 

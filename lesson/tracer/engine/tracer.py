@@ -9,7 +9,8 @@ p1 - delta v0, the offset origin rounded away with nextafter, or t_min.
 `trace_rays` runs it over rays with `prange`: each ray is independent, so the
 answers do not depend on the number of threads (numba's own setting,
 `numba.set_num_threads` or NUMBA_NUM_THREADS). For a block of `LANES_MIN` rays
-or more (float64, compiled), the first segments' watertight triangle tests come
+or more (float64, compiled) in a scene of up to `LANES_MAX` watertight triangles
+(a mesh is one object: its tree's search is per ray), the first segments' tests come
 from `lanes.watertight_first`, every ray of the block at each triangle in one
 vector loop, with the scalar test's bits (exercise 4's first hits, 2e5 rays on
 one thread, went from about 102 to 80 ns a ray); later segments start where
@@ -60,8 +61,12 @@ EXCLUDE, OFFSET, T_MIN = 0, 1, 2
 WATERTIGHT = METHOD_IDS["watertight"]
 REFLECT, REFRACT, TIR = 0, 1, 2
 WIDTH = 12
-# Rays from which a block's first segments go through `lanes` (a vector's worth).
-LANES_MIN = 8
+# Rays from which a block's first segments go through `lanes` (a vector's worth), and
+# the most watertight triangles for which they do: beyond it the one-ray path's box
+# tests, which skip the triangles behind the nearest hit so far, are faster (first
+# hits among separate Triangles, benchmarks/lanes_crossover.py: lanes faster at 16,
+# even at 24, slower at 32).
+LANES_MIN, LANES_MAX = 8, 20
 
 if COMPILED and os.environ.get("LESSON_NUMBA", "") != "0":
     from numba import literally, njit, prange
@@ -157,11 +162,12 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
 @jit
 def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent,
                 delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count,
-                mesh_f, mesh_i, n_nodes, n_faces, faces):  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
     """Follow rays i0 to i1 - 1 of o, d (N, 3): ray i writes its events from row
     i * width of the outputs (width = 1 with keep_last, each event over the last,
     else max_bounces) and their number to count[i]. The meshes come flattened
-    (`pack`, `bvh.flatten`), as the BVH's traversal reads them.
+    (`pack`, `bvh.flatten`), as the BVH's traversal reads them. The first segments
+    go through `lanes` for up to lanes_max watertight triangles (`LANES_MAX`; 0: never).
 
     The index of object j for ray i is glass[i * stride + j] (NaN: a mirror;
     stride 0: one row for all). With seed >= 0 a glass event that is not total
@@ -177,13 +183,14 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     _, _, _, _, at_normals, _, _, at_given = _bvh.layout(n_nodes, n_faces)
     # Triangles share the reciprocals of the ray's direction (for their boxes) and its
     # frame (`triangle.ray_frame`): worked out once a segment, if the scene has any.
-    triangles, watertight = False, False
+    triangles, watertight = False, 0
     for j in range(len(info) // 3):
         triangles = triangles or info[3 * j] == TRIANGLE
-        watertight = watertight or (info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT)
+        watertight += info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT
     # The first segment's watertight tests, all the block's rays at a triangle at once
-    # (`lanes`): compiled float64 only, and for enough rays to fill the vector units.
-    lanes = COMPILED and watertight and not f32 and i1 - i0 >= LANES_MIN
+    # (`lanes`): compiled float64 only, for enough rays to fill the vector units, and
+    # for few enough triangles that testing each in full beats the boxes' culling.
+    lanes = COMPILED and 0 < watertight <= lanes_max and not f32 and i1 - i0 >= LANES_MIN
     if lanes:
         first, column = _lanes.watertight_first(o, d, i0, i1, geom, info)
     else:  # never read
@@ -356,7 +363,7 @@ def _block(n):
 @_parallel
 def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh_f,
-                mesh_i, n_nodes, n_faces, faces):  # fmt: skip
+                mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
     """`trace_range` over every ray of o, d (N, 3), blocks of rays in parallel; the
     arguments as there, the meshes' arrays packed (`pack`)."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
@@ -367,7 +374,7 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
         trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
                     points, dirs, hits, events, count, mesh_f, mesh_i, n_nodes, n_faces,
-                    faces)  # fmt: skip
+                    faces, lanes_max)  # fmt: skip
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
@@ -375,19 +382,19 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
 @jit
 def _trace_rays64(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                   gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
-                  mesh_i, n_nodes, n_faces, faces):  # fmt: skip
+                  mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, False, points, dirs, hits, events, count,
-                mesh_f, mesh_i, n_nodes, n_faces, faces)  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max)  # fmt: skip
 
 
 @jit
 def _trace_rays32(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                   gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
-                  mesh_i, n_nodes, n_faces, faces):  # fmt: skip
+                  mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, True, points, dirs, hits, events, count,
-                mesh_f, mesh_i, n_nodes, n_faces, faces)  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max)  # fmt: skip
 
 
 @jit
@@ -407,13 +414,14 @@ def _trace_one(ox, oy, oz, dx, dy, dz, glass, seed, max_bounces, xyz, ints, even
     # The range (0, 1), the stride (0) and keep_last (False) as values worked out at
     # run time: typed as the literals they are, they made numba compile trace_range
     # a second time for this caller (13 s cold), where the many-rays tracer's serves.
-    # (Python ints and bools without numba, where numpy scalars would be slow.)
+    # (Python ints and bools without numba, where numpy scalars would be slow. As
+    # lanes_max, 0: one ray never goes through the lanes.)
     zero = rows - rows
     one, keep_last = zero + 1, zero > 0
     trace_range(zero, one, xyz[0:1], xyz[1:2], geom, info, glass, zero, ids, seed, spawn, t_min,
                 extent, delta_f, gamma, max_bounces, keep_last, f32, xyz[2 : 2 + rows],
                 xyz[2 + rows :], ints[:rows], events, count, mesh_f, mesh_i, n_nodes, n_faces,
-                ints[rows:])  # fmt: skip
+                ints[rows:], zero)  # fmt: skip
     k = count[0]
     for e in range(k):  # (ascending: row 2 + k + e is never after 2 + rows + e, still unread)
         xyz[2 + k + e, 0], xyz[2 + k + e, 1] = xyz[2 + rows + e, 0], xyz[2 + rows + e, 1]

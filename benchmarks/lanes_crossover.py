@@ -1,0 +1,86 @@
+"""Where the lanes stop paying: first hits among separate triangles, with and without them.
+
+    PYTHONPATH=$PWD python benchmarks/lanes_crossover.py [--rays 40000] [--triangles 2,4,...]
+
+A scene of f separate watertight `Triangle`s (random, in the unit cube, as
+`peers.py`'s soups), rays from a sphere around it towards random points in it,
+`trace_many(..., max_bounces=1)` on one thread. Each row times the same call
+with the first segment's tests in vector code (`engine.lanes`: every triangle
+tested in full for all of a block's rays) and without them (the one-ray path:
+each triangle's box first, skipped when it lies behind the nearest hit so far),
+by setting `engine.tracer.LANES_MAX` above f or to 0; the two must give the
+same answers, bit for bit, before they are timed. Rounds alternate, best of
+each. `LANES_MAX` is set from this table: the lanes for up to that many
+watertight triangles in a scene.
+"""
+
+import argparse
+
+import numba
+import numpy as np
+from _timing import best_of
+
+import lesson
+from lesson.tracer.engine import tracer
+
+
+def scene_and_rays(f, n):
+    """f random triangles in the unit cube (edges ~ 1/sqrt(f)), n rays at them."""
+    rng = np.random.default_rng(f)
+    q = rng.random((f, 1, 3)) + (0.7 / np.sqrt(f)) * rng.standard_normal((f, 3, 3))
+    u = rng.standard_normal((n, 3))
+    o = 0.5 + 2 * u / np.linalg.norm(u, axis=1)[:, None]
+    return (
+        lesson.Scene([lesson.Triangle(*t) for t in q], backend="numba"),
+        o,
+        rng.random((n, 3)) - o,
+    )
+
+
+def with_lanes_max(value, fn):
+    def run():
+        kept, tracer.LANES_MAX = tracer.LANES_MAX, value
+        try:
+            return fn()
+        finally:
+            tracer.LANES_MAX = kept
+
+    return run
+
+
+def row(f, n, rounds):
+    scene, o, d = scene_and_rays(f, n)
+    call = lambda: scene.trace_many(o, d, max_bounces=1)  # noqa: E731
+    on, off = with_lanes_max(10**9, call), with_lanes_max(0, call)
+    a, b = on(), off()
+    for name in ("count", "flat_hits", "flat_points", "flat_directions"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.array_equal(x.view(np.uint8), y.view(np.uint8)), (f, name)
+    times = {"lanes": [], "one ray at a time": []}
+    for r in range(rounds):
+        for name, fn in (("lanes", on), ("one ray at a time", off))[:: 1 if r % 2 else -1]:
+            times[name].append(best_of(3, fn))
+    t_on, t_off = min(times["lanes"]), min(times["one ray at a time"])
+    return t_on / n * 1e9, t_off / n * 1e9, float(a.count.mean())
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rays", type=int, default=40_000)
+    parser.add_argument("--triangles", default="2,4,8,16,24,32,64")
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args(argv)
+    if not tracer.COMPILED:
+        raise SystemExit("numba is not installed (or LESSON_NUMBA=0): the lanes are compiled code")
+    numba.set_num_threads(1)
+    sizes = [int(x) for x in args.triangles.split(",")]
+    print(f"first hits, {args.rays} rays, one thread; LANES_MAX = {tracer.LANES_MAX}")
+    print(f"{'triangles':>9} {'lanes ns/ray':>13} {'without ns/ray':>15} {'ratio':>6} {'hit':>5}")
+    for f in sizes:
+        t_on, t_off, hit = row(f, args.rays, args.rounds)
+        print(f"{f:>9} {t_on:>13.1f} {t_off:>15.1f} {t_off / t_on:>6.2f} {hit:>5.2f}")
+    print("ratio: time without the lanes / with them (above 1: the lanes are faster)")
+
+
+if __name__ == "__main__":
+    main()
