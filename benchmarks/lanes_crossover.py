@@ -19,22 +19,16 @@ import argparse
 import numba
 import numpy as np
 from _timing import best_of
+from peers import soup, soup_rays
 
 import lesson
 from lesson.tracer.engine import tracer
 
 
 def scene_and_rays(f, n):
-    """f random triangles in the unit cube (edges ~ 1/sqrt(f)), n rays at them."""
-    rng = np.random.default_rng(f)
-    q = rng.random((f, 1, 3)) + (0.7 / np.sqrt(f)) * rng.standard_normal((f, 3, 3))
-    u = rng.standard_normal((n, 3))
-    o = 0.5 + 2 * u / np.linalg.norm(u, axis=1)[:, None]
-    return (
-        lesson.Scene([lesson.Triangle(*t) for t in q], backend="numba"),
-        o,
-        rng.random((n, 3)) - o,
-    )
+    """f random triangles in the unit cube and n rays at them: `peers.py`'s soups."""
+    o, d = soup_rays(n)
+    return lesson.Scene([lesson.Triangle(*t) for t in soup(f)], backend="numba"), o, d
 
 
 def with_lanes_max(value, fn):

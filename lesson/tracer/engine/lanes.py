@@ -51,9 +51,9 @@ from .triangle import (
     _bits,
     _max3,
     _permute,
-    framed_tuv,
     jit,
     ray_frame,
+    triangle_t,
 )
 
 TRIANGLE, WIDTH = 2, 12  # engine.tracer's (it imports this module)
@@ -195,13 +195,8 @@ def watertight_first(o, d, i0, i1, geom, info):
                           ints[1], ints[2], q, first[c], flag)  # fmt: skip
         for i in range(n):
             if flag[i]:
-                first[c, i] = _scalar(o, d, i0 + i, q)
+                r = i0 + i
+                first[c, i] = triangle_t(WATERTIGHT, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1],
+                                         d[r, 2], q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7],
+                                         q[8], False)  # fmt: skip
     return first, column
-
-
-@jit
-def _scalar(o, d, i, q):
-    """`framed_tuv`'s t (watertight, float64) of ray i at the triangle q."""
-    ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(d[i, 0], d[i, 1], d[i, 2], False)
-    return framed_tuv(WATERTIGHT, o[i, 0], o[i, 1], o[i, 2], ev, vx, vy, vz, kz, swap, sx, sy,
-                      sz, q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], False)[0]  # fmt: skip
