@@ -242,11 +242,11 @@ def lesson_first_hit_fn(tris, backend, n_rays, soup=False):
 
 
 def lesson_first_hit(scene):
-    def run(o, d):
-        paths = scene.trace_many(o, d, max_bounces=1)
-        return paths.count > 0
-
-    return run
+    """Which rays hit: `Scene.first_hits` (t, object and face, as Embree's call gives),
+    or where a version of lesson has none, the first event of `trace_many`."""
+    if hasattr(scene, "first_hits"):
+        return lambda o, d: scene.first_hits(o, d).hits >= 0
+    return lambda o, d: scene.trace_many(o, d, max_bounces=1).count > 0
 
 
 # ============================ Embree ============================ #

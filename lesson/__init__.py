@@ -19,7 +19,7 @@ from .refraction import refract
 from .sphere import intersect_sphere
 from .tracer.camera import Camera
 from .tracer.render import render
-from .tracer.scene import Path, Paths, Scene
+from .tracer.scene import Hits, Path, Paths, Scene
 from .tracer.shapes import faceted_sphere, prism
 from .tracer.surfaces import Mesh, Plane, Sphere, Triangle
 from .tracer.tree import RayTree
@@ -28,6 +28,7 @@ from .triangle import intersect_triangle
 __all__ = [
     "Camera",
     "Hit",
+    "Hits",
     "InputError",
     "Material",
     "Mesh",

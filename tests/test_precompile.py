@@ -10,7 +10,7 @@ import pytest
 from lesson.tracer.engine.triangle import COMPILED
 
 # After `compile_all`, the calls of a course (every kind, both backends, every
-# spawn rule, one ray and many, float32 and float64, chunks, sampled Fresnel with
+# spawn rule, one ray and many, first hits, float32 and float64, chunks, sampled Fresnel with
 # a wavelength per ray, ray trees, a render, a mesh big enough for the compiled
 # build and searched by both backends) must find every entry point compiled for
 # the types they call it with: no dispatcher may gain a signature.
@@ -58,12 +58,15 @@ for backend in ("numba", "numpy"):
             scene.trace(o[0], d[0], 30)
             scene.trace(o[1], d[1], 30, fresnel="sample", seed=3, wavelength=450)
             scene.trace_many(o, d, 30)
+            scene.first_hits(o, d)
+            scene.first_hits(o[0], d.tolist())
             scene.trace_many(o[0], d, 12, keep="last", fresnel="sample", seed=5,
                              wavelength=rng.uniform(400, 700, 40))
             for _ in scene.trace_chunks(o, d, 30, chunk=16):
                 pass
     big = Scene([Mesh(soup.reshape(-1, 3), np.arange(3 * len(soup)).reshape(-1, 3))], backend=backend)
     big.trace_many(3 * rng.normal(size=(20, 3)), rng.normal(size=(20, 3)), 3)
+    big.first_hits(3 * rng.normal(size=(20, 3)), rng.normal(size=(20, 3)))
 render(Scene([Sphere([0, 0, 0], 1), Plane([0, 0, -1], [0, 0, 1])]),
        Camera([0, -5, 1], [0, 0, 0], width=8, height=6))
 Scene([Sphere([0, 0, 0], 1, glass=1.5)]).trace_tree([0, 0, -5], [0, 0, 1])

@@ -91,6 +91,7 @@ def _steps():
                 scene = Scene(objects, backend=backend, spawn=spawn)
                 scene.trace_many(p0, v0, 10)
                 scene.trace_many(p0, v0, 10, keep="last", fresnel="sample", seed=1)
+            scene.first_hits(p0, v0)
 
         return step
 

@@ -325,6 +325,21 @@ class Paths:
         return replace(path, light=functools.partial(self.scene._light, glass=glass, whole=whole))
 
 
+@dataclass(frozen=True)
+class Hits:
+    """The nearest hit of each of N rays (`Scene.first_hits`): `t` (N,) along the
+    ray's unit direction (inf: none), `hits` (N,) the index in `scene.objects` of
+    the object hit (-1: none), `faces` (N,) the face of a mesh hit, numbered as
+    given (-1 elsewhere)."""
+
+    t: np.ndarray
+    hits: np.ndarray
+    faces: np.ndarray
+
+    def __len__(self):
+        return len(self.t)
+
+
 class Scene:
     """Mirrors and glass spheres that rays bounce around.
 
@@ -483,6 +498,39 @@ class Scene:
             part = slice(start, start + chunk)
             w = wavelength[part] if np.ndim(wavelength) else wavelength
             yield start, self._flat(o[part], d[part], max_bounces, keep, w, seed, start)
+
+    def first_hits(self, origins, directions):
+        """Each ray's nearest hit and nothing more: a `Hits` (t, object, face).
+
+        The decisions of the first event of `trace_many` (the same objects and
+        faces; its point is o + t d, but at a sphere, where the tracer works the
+        point out in the sphere's own frame), without the event: no point, no new
+        direction, no next origin. Rays as for `trace_many`; t is in units of the
+        unit direction. Compiled, the question Embree's rtcIntersect answers, as fast.
+
+        >>> from lesson import Plane, Sphere
+        >>> scene = Scene([Plane([0, 0, -1], [0, 0, 1]), Sphere([0, 0, 3], 1)])
+        >>> hits = scene.first_hits([0, 0, 0], [[0, 0, 1], [0, 0, -2], [1, 0, 0]])
+        >>> hits.t.tolist(), hits.hits.tolist()
+        ([2.0, 1.0, inf], [1, 0, -1])
+        """
+        if self.backend == "numba":
+            from .engine import rays
+
+            given = rays.rows(origins, directions)
+            if given is not None:  # checked and made unit by the compiled search itself
+                hits = self._engine_first(*given, unit=True)
+                if hits is not None:
+                    return hits
+            return self._engine_first(*self._rays(origins, directions), unit=False)
+        o, d = self._rays(origins, directions)
+        t = np.full(len(o), np.inf, dtype=o.dtype)
+        hits, faces = np.full(len(o), -1), np.full(len(o), -1)
+        size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
+        for a in range(0, len(o), size):
+            part = slice(a, a + size)
+            t[part], hits[part], faces[part] = self._first_numpy(o[part], d[part])
+        return Hits(t, hits, faces)
 
     def trace_tree(self, p0, v0, min_power=1e-6, max_depth=32, wavelength=None):
         """The ray tree of one ray: at glass both the reflected (power R) and the
@@ -733,6 +781,24 @@ class Scene:
         )  # fmt: skip
         return [points, dirs, hits, events, count, faces]
 
+    def _engine_first(self, o, d, n=None, unit=False):
+        """`first_hits` of rays o, d by the compiled search (`engine.first`): checked
+        rays (N, 3), or with `unit` float rows as `engine.rays.rows` gives them (n
+        rays), checked there (None if one is bad: the numpy checks then say which)."""
+        from .engine import first
+
+        tracer, geom, info, _, t_min, *_, meshes = self._engine_args(o.dtype)
+        n = len(o) if n is None else n
+        t = np.empty(n)
+        hits, faces = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        bad = first.first_rays(o.dtype == np.float32)(
+            np.ascontiguousarray(o, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64),
+            unit, geom, info, t_min, *meshes, tracer.LANES_MAX, t, hits, faces,
+        )  # fmt: skip
+        if bad:
+            return None
+        return Hits(t.astype(o.dtype, copy=False), hits, faces)
+
     def _one_ray_tracer(self, dtype):
         """(trace_one, the packed scene for it, whether it is plain Python) for
         one ray of `dtype`, kept in `_one_ray`."""
@@ -833,15 +899,9 @@ class Scene:
             o = self._spawn(point, d, v1, n, o)
             d = v1
 
-    def _step(self, o, d, last, inward, p1):
-        """Each ray's next surface: (hit, obj, o, point, n_out, face).
-
-        The rays run from o along d, having just left object `last` (-1: none)
-        at p1, inwards into it or not (`inward`). `hit` (n,) says which met an
-        object; the rest is for those rays only: the object, the segment's
-        origin (p1 for a sphere met again at its far root, see the module), the
-        hit point, the unit outward normal there and the mesh face hit (-1)."""
-        # Nearest hit over every group.
+    def _nearest(self, o, d, last, inward, p1):
+        """(t, obj): each ray's nearest hit over every group (obj -1: none), the
+        rays as in `_step`; the first group of equal t wins, as in the engine."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
         obj = np.full(len(o), -1)
         for g in self._groups:
@@ -856,6 +916,28 @@ class Scene:
             )
             closer = tg < t
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
+        return t, obj
+
+    def _first_numpy(self, o, d):
+        """`first_hits`' (t, hits, faces) of rays o, d by the numpy kernels."""
+        t, obj = self._nearest(o, d, np.full(len(o), -1), np.zeros(len(o), dtype=bool), o)
+        faces = np.full(len(o), -1)
+        for g in self._groups:
+            if g.kind.kind == "mesh":
+                mine = np.isin(obj, g.index)
+                args = (o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]])
+                faces[mine] = g.kind.faces_hit(*args, g.method)
+        return t, obj, faces
+
+    def _step(self, o, d, last, inward, p1):
+        """Each ray's next surface: (hit, obj, o, point, n_out, face).
+
+        The rays run from o along d, having just left object `last` (-1: none)
+        at p1, inwards into it or not (`inward`). `hit` (n,) says which met an
+        object; the rest is for those rays only: the object, the segment's
+        origin (p1 for a sphere met again at its far root, see the module), the
+        hit point, the unit outward normal there and the mesh face hit (-1)."""
+        t, obj = self._nearest(o, d, last, inward, p1)
         hit = obj >= 0
         if not hit.all():
             o, d, t, obj, last, p1 = o[hit], d[hit], t[hit], obj[hit], last[hit], p1[hit]

@@ -12,10 +12,14 @@ ray i of o, d (N, 3) and the triangle of column c, the scene's watertight
 triangles in their order in the packed `geom` and `info`; column[j] is the
 column of packed row j, -1 for the other objects.
 
-The arithmetic is that of `triangle._clear_miss`, `_scaled9` and `_watertight`,
-the same operations in the same order, so the same bits (tests/test_lanes.py
-compares them on the catalogue's triangle cases and on random ones), and the
-ray's frame that of `triangle.ray_frame`, worked out once for all triangles.
+The arithmetic is that of `triangle._scaled9` and `_watertight`, the same
+operations in the same order, so the same bits (tests/test_lanes.py compares
+them on the catalogue's triangle cases and on random ones), and the ray's frame
+that of `triangle.ray_frame`, worked out once for all triangles. The scalar
+test's first look, `_clear_miss`, is left out: it only saves the scaled test
+where that test is sure to miss too (the edge functions' signs are those of
+the unscaled ones, which it has found far from 0), so a loop that does every
+step anyway gains nothing by it (it took a third of the loop's arithmetic).
 What a loop cannot do without a branch, it flags: a difference that
 overflows, a power of two outside float64's normal range (vertices or t far
 beyond 2**300, or far within 2**-300); those few rays are done again by the
@@ -42,10 +46,6 @@ from .triangle import (
     _POW2,
     COMPILED,
     INF,
-    MISS_FLOOR,
-    MISS_MARGIN,
-    MISS_RANGE,
-    MISS_SLACK,
     TOP64,
     WATERTIGHT,
     _bits,
@@ -128,19 +128,6 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
         aa, ab, akz = _permute(k, w_, q1x - ox[i], q1y - oy[i], q1z - oz[i])
         ba, bb, bkz = _permute(k, w_, q2x - ox[i], q2y - oy[i], q2z - oz[i])
         ca, cb, ckz = _permute(k, w_, q3x - ox[i], q3y - oy[i], q3z - oz[i])
-        # `_clear_miss` on them as they are.
-        u, v, w = _edges(sxi, syi, aa, ab, akz, ba, bb, bkz, ca, cb, ckz)
-        s = abs(sxi) + abs(syi)
-        na = abs(aa) + abs(ab) + s * abs(akz)
-        nb = abs(ba) + abs(bb) + s * abs(bkz)
-        nc = abs(ca) + abs(cb) + s * abs(ckz)
-        top = max(na, max(nb, nc))
-        slack = MISS_SLACK * top * top + MISS_FLOOR
-        eu = MISS_MARGIN * nb * nc + slack
-        ev_ = MISS_MARGIN * nc * na + slack
-        ew = MISS_MARGIN * na * nb + slack
-        clear = (top <= MISS_RANGE) & (((u < -eu) | (v < -ev_) | (w < -ew))
-                                       & ((u > eu) | (v > ev_) | (w > ew)))  # fmt: skip
         # `_scaled9` (no difference overflowed: else flagged) and `_watertight`.
         big = max(_max3(aa, ab, akz), max(_max3(ba, bb, bkz), _max3(ca, cb, ckz)))
         eb, ok_big = _exponent(big)
@@ -153,7 +140,7 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
         miss = ((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0))
         det = (u + v) + w
         t1 = ((((u * akz) + (v * bkz)) + (w * ckz)) * sz[i]) * (1 / det)
-        hit = (not clear) & (not miss) & (det != 0) & (t1 > 0)
+        hit = (not miss) & (det != 0) & (t1 > 0)
         back, ok_back = _pow2(e - ev[i])
         t[i] = t1 * back if hit else INF
         flag[i] = not (ok_big & ok_scale & (ok_back | (not hit)) & (big < INF))

@@ -44,19 +44,28 @@ def _unit_rays(o_in, d_in, o_out, d_out, f32):
     for i in prange(len(o_out)):
         a, b = i * step_o, i * step_d
         ox, oy, oz = float(o_in[a, 0]), float(o_in[a, 1]), float(o_in[a, 2])
-        dx, dy, dz = float(d_in[b, 0]), float(d_in[b, 1]), float(d_in[b, 2])
-        # `_validate.directions`: by the largest component, then by the length.
-        big = max(max(abs(dx), abs(dy)), abs(dz))
-        finite = math.isfinite(ox) and math.isfinite(oy) and math.isfinite(oz)
-        if finite and math.isfinite(dx) and math.isfinite(dy) and math.isfinite(dz) and big > 0:
-            x, y, z = _r(dx / big, f32), _r(dy / big, f32), _r(dz / big, f32)
-            s = _r(_r(x * x, f32) + _r(y * y, f32), f32)
-            s = _r(math.sqrt(_r(s + _r(z * z, f32), f32)), f32)
+        ok, x, y, z = unit_ray(ox, oy, oz, float(d_in[b, 0]), float(d_in[b, 1]),
+                               float(d_in[b, 2]), f32)  # fmt: skip
+        if ok:
             o_out[i, 0], o_out[i, 1], o_out[i, 2] = ox, oy, oz
-            d_out[i, 0], d_out[i, 1], d_out[i, 2] = _r(x / s, f32), _r(y / s, f32), _r(z / s, f32)
+            d_out[i, 0], d_out[i, 1], d_out[i, 2] = x, y, z
         else:
             bad += 1
     return bad
+
+
+@jit
+def unit_ray(ox, oy, oz, dx, dy, dz, f32):
+    """(ok, x, y, z): whether the ray o, d is good (finite, d not 0), and d made unit as
+    `_validate.directions` does, by its largest |component| and then by its length."""
+    big = max(max(abs(dx), abs(dy)), abs(dz))
+    finite = math.isfinite(ox) and math.isfinite(oy) and math.isfinite(oz)
+    if not (finite and math.isfinite(dx) and math.isfinite(dy) and math.isfinite(dz) and big > 0):
+        return False, 0.0, 0.0, 0.0
+    x, y, z = _r(dx / big, f32), _r(dy / big, f32), _r(dz / big, f32)
+    s = _r(_r(x * x, f32) + _r(y * y, f32), f32)
+    s = _r(math.sqrt(_r(s + _r(z * z, f32), f32)), f32)
+    return True, _r(x / s, f32), _r(y / s, f32), _r(z / s, f32)
 
 
 # One entry point per dtype, f32 fixed inside compiled code (as engine.tracer's).
@@ -78,19 +87,29 @@ def checked(origins, directions):
     converted to it first, as `_validate.directions(..., dtype=o.dtype)` does."""
     if not COMPILED:  # as plain Python this pass would be far slower than numpy's
         return None
-    o, d = _float_rows(origins), _float_rows(directions)
-    if o is None or d is None or (None not in (o[1], d[1]) and o[1] != d[1]):
+    given = rows(origins, directions)
+    if given is None:
         return None
-    (o, n_o), (d, n_d) = o, d
-    if d.dtype != o.dtype:
-        with np.errstate(over="ignore"):  # an overflow to inf is refused below
-            d = d.astype(o.dtype)
-    n = n_o if n_o is not None else n_d if n_d is not None else 1
+    o, d, n = given
     o_out, d_out = np.empty((n, 3), o.dtype), np.empty((n, 3), o.dtype)
     unit = _unit_rays32 if o.dtype == np.float32 else _unit_rays64
     if unit(o, d, o_out, d_out):
         return None
     return o_out, d_out
+
+
+def rows(origins, directions):
+    """(o, d, N): the rays as given, C-contiguous float rows (1 or N, 3) of one dtype
+    (the origins', as `checked`), without a copy where it can; None for input that
+    `checked` leaves to the numpy checks."""
+    o, d = _float_rows(origins), _float_rows(directions)
+    if o is None or d is None or (None not in (o[1], d[1]) and o[1] != d[1]):
+        return None
+    (o, n_o), (d, n_d) = o, d
+    if d.dtype != o.dtype:
+        with np.errstate(over="ignore"):  # an overflow to inf is refused as a bad ray
+            d = d.astype(o.dtype)
+    return o, d, n_o if n_o is not None else n_d if n_d is not None else 1
 
 
 def _float_rows(value):

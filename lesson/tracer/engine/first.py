@@ -1,0 +1,198 @@
+"""Each ray's nearest hit and nothing more, compiled: `Scene.first_hits`.
+
+    first_rays(f32)(o, d, unit, geom, info, t_min, mesh_f, mesh_i, n_nodes, n_faces,
+                    lanes_max, t, hit, face) -> the number of bad rays
+
+writes, for ray i of o, d (N, 3; or one row of either, for every ray), the
+t of its nearest hit beyond t_min (inf for none), the number of the object hit
+(-1) and, for a mesh, the face hit as numbered when given (-1). With `unit` the
+rays are first checked and their directions made unit (`rays.unit_ray`, the
+bits of `Scene._rays`) as each block reads them, rather than in a pass of their
+own that writes them out; it returns the number of bad rays (not finite, or a
+zero direction), whose answers mean nothing: the caller reports them.
+
+What it decides is what `tracer.trace_range` decides for a ray's first segment,
+from the same packed scene (`tracer.pack`), by the same tests in the same order
+(the first of equal t wins), but without the event: no hit point, no new
+direction, no next origin. That is the question Embree's rtcIntersect answers,
+and the one a camera asks first.
+
+The search runs the other way round from `trace_range`'s: object after object,
+each over all the rays of a block (the best t so far kept per ray, so a ray
+ends up with the same object as one searched alone). The kind is then decided
+once per object, not once per ray and object, and the watertight triangles come
+from `lanes.watertight_first`, the block's rays at a triangle in one vector loop.
+
+>>> from lesson.tracer.engine.tracer import pack
+>>> from lesson import Scene, Sphere
+>>> geom, info, meshes = pack(Scene([Sphere([0, 0, 5], 1)])._groups, np.float64)
+>>> t, hit, face = np.empty(2), np.empty(2, dtype=np.int64), np.empty(2, dtype=np.int64)
+>>> o, d = np.zeros((2, 3)), np.array([[0.0, 0, 1], [1, 0, 0]])
+>>> first_rays(False)(o, d, False, geom, info, 0.0, *meshes, 0, t, hit, face)
+0
+>>> t.tolist(), hit.tolist(), face.tolist()
+([4.0, inf], [0, -1], [-1, -1])
+"""
+
+import numpy as np
+
+from . import bvh as _bvh
+from . import kernels as k
+from . import lanes as _lanes
+from . import rays as _rays
+from .tracer import (
+    BLOCK,
+    LANES_MIN,
+    MESH,
+    PLANE,
+    SPHERE,
+    TRIANGLE,
+    WATERTIGHT,
+    WIDTH,
+    _ahead,
+    _parallel,
+    literally,
+    prange,
+)
+from .triangle import COMPILED, INF, framed_tuv, jit, ray_frame
+
+
+@jit
+def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i, n_nodes,
+                n_faces, lanes_max, t, hit, face):  # fmt: skip
+    """The nearest hits of rays i0 to i1 - 1 of o_in, d_in, written to t, hit and face
+    (see the module), and the number of bad rays among them; lanes for up to lanes_max
+    watertight triangles, as `trace_range`."""
+    n, m = i1 - i0, len(info) // 3
+    # The block's rays, checked and made unit (`rays.unit_ray`) if `unit`: read once.
+    o, d = np.empty((n, 3)), np.empty((n, 3))
+    step_o, step_d = (1 if len(o_in) > 1 else 0), (1 if len(d_in) > 1 else 0)
+    bad = 0
+    for i in range(n):
+        a, b = (i0 + i) * step_o, (i0 + i) * step_d
+        ox, oy, oz = float(o_in[a, 0]), float(o_in[a, 1]), float(o_in[a, 2])
+        dx, dy, dz = float(d_in[b, 0]), float(d_in[b, 1]), float(d_in[b, 2])
+        if unit:
+            ok, dx, dy, dz = _rays.unit_ray(ox, oy, oz, dx, dy, dz, f32)
+            if not ok:  # (the caller reports it: meanwhile a ray that does no harm)
+                bad += 1
+                ox, oy, oz, dx, dy, dz = 0.0, 0.0, 0.0, 1.0, 0.0, 0.0
+        o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2] = ox, oy, oz, dx, dy, dz
+    widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
+    at_given = _bvh.layout(n_nodes, n_faces)[7]
+    stack = _bvh.new_stack()
+    watertight, framed = 0, False
+    for j in range(m):
+        watertight += info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT
+    lanes = COMPILED and 0 < watertight <= lanes_max and not f32 and n >= LANES_MIN
+    if lanes:
+        first, column = _lanes.watertight_first(o, d, 0, n, geom, info)
+    else:  # never read
+        first, column = np.empty((0, 0)), np.full(m, -1, dtype=np.int64)
+    # Per ray: the triangles' frame (`ray_frame`) and the reciprocals of d for their
+    # boxes, worked out for the block at the first triangle that needs them.
+    frames = np.empty((n, 9))
+    ints = np.empty((n, 3), dtype=np.int64)
+    # The packed row hit, and its face in the mesh's own order, per ray.
+    rows = np.full(n, -1, dtype=np.int64)
+    local = np.full(n, -1, dtype=np.int64)
+    best = np.full(n, INF)
+    for j in range(m):
+        kind, method = info[3 * j], info[3 * j + 1]
+        g = WIDTH * j
+        c = column[j]
+        if kind == TRIANGLE and c >= 0:
+            for i in range(n):
+                s = _ahead(first[c, i], t_min)
+                if s < best[i]:
+                    best[i], rows[i] = s, j
+            continue
+        if kind == TRIANGLE and not framed:
+            for i in range(n):
+                dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
+                ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
+                frames[i, 0], frames[i, 1], frames[i, 2] = vx, vy, vz
+                frames[i, 3], frames[i, 4], frames[i, 5] = sx, sy, sz
+                frames[i, 6], frames[i, 7] = _bvh._recip(dx), _bvh._recip(dy)
+                frames[i, 8] = _bvh._recip(dz)
+                ints[i, 0], ints[i, 1], ints[i, 2] = ev, kz, swap
+            framed = True
+        for i in range(n):
+            ox, oy, oz, dx, dy, dz = o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2]
+            if kind == MESH:
+                s, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz, dx,
+                                        dy, dz, best[i], -1, f32, int(geom[g]), -1.0, 0, ox, oy,
+                                        oz, 0.0, t_min, stack)  # fmt: skip
+                if s < best[i]:
+                    best[i], rows[i], local[i] = s, j, f
+                continue
+            if kind == SPHERE:
+                s = k.sphere_first(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
+                                   geom[g + 2], geom[g + 3], t_min, f32)[0]  # fmt: skip
+            elif kind == PLANE:
+                s = _ahead(k.plane_t(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
+                                     geom[g + 2], geom[g + 3], geom[g + 4], geom[g + 5],
+                                     f32), t_min)  # fmt: skip
+            elif method == WATERTIGHT and _bvh.triangle_box(
+                geom[g], geom[g + 1], geom[g + 2], geom[g + 3], geom[g + 4], geom[g + 5],
+                geom[g + 6], geom[g + 7], geom[g + 8], ox, oy, oz, frames[i, 6], frames[i, 7],
+                frames[i, 8], best[i] * widen, widen) == INF:  # fmt: skip
+                s = INF  # (its box missed: the watertight test would miss it too)
+            else:
+                s = framed_tuv(method, ox, oy, oz, ints[i, 0], frames[i, 0], frames[i, 1],
+                               frames[i, 2], ints[i, 1], ints[i, 2] != 0, frames[i, 3], frames[i, 4], frames[i, 5],
+                               geom[g], geom[g + 1], geom[g + 2], geom[g + 3], geom[g + 4],
+                               geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8], f32)[0]  # fmt: skip
+                s = _ahead(s, t_min)
+            if s < best[i]:
+                best[i], rows[i] = s, j
+    for i in range(n):
+        j = rows[i]
+        t[i0 + i] = best[i]
+        hit[i0 + i] = info[3 * j + 2] if j >= 0 else -1
+        if j >= 0 and info[3 * j] == MESH:
+            face[i0 + i] = mesh_i[at_given + int(geom[WIDTH * j + 1]) + local[i]]
+        else:
+            face[i0 + i] = -1
+    return bad
+
+
+@jit
+def _first_block(n):
+    """Rays per call of first_range: all of a block's rays cost alike (no paths of
+    different lengths), so a few dozen blocks share them evenly among the threads."""
+    return max(1, min(BLOCK, n // 64))
+
+
+@_parallel
+def _first_rays(o, d, unit, geom, info, t_min, f32, mesh_f, mesh_i, n_nodes, n_faces, lanes_max,
+                t, hit, face):  # fmt: skip
+    literally(f32)
+    n = len(t)
+    block = _first_block(n)
+    bad = 0
+    for b in prange((n + block - 1) // block):
+        bad += first_range(b * block, min(n, (b + 1) * block), o, d, unit, geom, info, t_min,
+                           f32, mesh_f, mesh_i, n_nodes, n_faces, lanes_max, t, hit,
+                           face)  # fmt: skip
+    return bad
+
+
+# One entry point per dtype, f32 fixed inside compiled code (as engine.tracer's).
+@jit
+def _first_rays64(o, d, unit, geom, info, t_min, mesh_f, mesh_i, n_nodes, n_faces, lanes_max, t,
+                  hit, face):  # fmt: skip
+    return _first_rays(o, d, unit, geom, info, t_min, False, mesh_f, mesh_i, n_nodes, n_faces,
+                       lanes_max, t, hit, face)  # fmt: skip
+
+
+@jit
+def _first_rays32(o, d, unit, geom, info, t_min, mesh_f, mesh_i, n_nodes, n_faces, lanes_max, t,
+                  hit, face):  # fmt: skip
+    return _first_rays(o, d, unit, geom, info, t_min, True, mesh_f, mesh_i, n_nodes, n_faces,
+                       lanes_max, t, hit, face)  # fmt: skip
+
+
+def first_rays(f32):
+    """The compiled nearest-hit search of many rays for float32 (f32) or float64 rays."""
+    return _first_rays32 if f32 else _first_rays64
