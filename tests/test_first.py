@@ -162,6 +162,43 @@ def test_one_row_is_broadcast_and_lists_are_taken(backend):
     )
 
 
+@needs_numba
+def test_the_rays_checked_in_blocks_have_the_bits_of_the_scenes_checks():
+    """`engine.rays.unit_columns` (the vector loop that checks a block's rays as the
+    search reads them) against `engine.rays.checked` (Scene._rays): directions of
+    every size in the float range, with zero and negative-zero components, and the
+    bad rays counted (NaN, inf, a zero direction)."""
+    from lesson.tracer.engine import rays
+
+    rng = np.random.default_rng(11)
+    n = 4096
+    o = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-300, 300, (n, 1))
+    d = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-300, 300, (n, 1))
+    d[::7, 0], d[::11, 1], d[::13, 2] = 0.0, -0.0, 5e-324
+    checked_o, checked_d = rays.checked(o, d)
+    columns = np.empty((9, 256))
+    for i0 in range(0, n, 256):
+        assert rays.unit_columns(o, d, i0, columns) == 0
+        for c in range(3):
+            assert np.array_equal(
+                columns[c].view(np.uint64), checked_o[i0 : i0 + 256, c].view(np.uint64)
+            )
+            assert np.array_equal(
+                columns[3 + c].view(np.uint64), checked_d[i0 : i0 + 256, c].view(np.uint64)
+            )
+    bad_o, bad_d = o[:256].copy(), d[:256].copy()
+    bad_o[3, 1], bad_o[4, 2], bad_d[5, 0], bad_d[6, 1], bad_d[7] = (
+        np.nan,
+        np.inf,
+        np.nan,
+        -np.inf,
+        0,
+    )
+    assert rays.unit_columns(bad_o, bad_d, 0, columns) == 5
+    assert rays.unit_columns(o[:1], d, 256, columns) == 0  # one origin for all
+    assert np.all(columns[0] == o[0, 0])
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_bad_rays_are_refused_by_name(backend, dtype):

@@ -21,7 +21,7 @@ mapped arrays, without their 32 MiB ceiling), up to an eighth of the memory and
 1 GiB at most: what the process holds freed is what its next call would take
 again.
 
-glibc only (found with ctypes): set at the first `trace_many` or `trace_chunks`
+glibc only (found with ctypes): set at the first `trace_many`, `trace_chunks` or `first_hits`
 and raised as answers grow; LESSON_MALLOC=0 leaves the allocator alone.
 
 >>> keep_freed() in (True, False)

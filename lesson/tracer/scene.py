@@ -514,6 +514,7 @@ class Scene:
         >>> hits.t.tolist(), hits.hits.tolist()
         ([2.0, 1.0, inf], [1, 0, -1])
         """
+        allocator.keep_freed()  # (the answer's pages reused from call to call)
         if self.backend == "numba":
             from .engine import rays
 
@@ -797,6 +798,7 @@ class Scene:
         )  # fmt: skip
         if bad:
             return None
+        allocator.keep_freed(t.nbytes + hits.nbytes + faces.nbytes)
         return Hits(t.astype(o.dtype, copy=False), hits, faces)
 
     def _one_ray_tracer(self, dtype):

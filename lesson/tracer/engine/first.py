@@ -64,11 +64,13 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
     (see the module), and the number of bad rays among them; lanes for up to lanes_max
     watertight triangles, as `trace_range`."""
     n, m = i1 - i0, len(info) // 3
-    # The block's rays, checked and made unit (`rays.unit_ray`) if `unit`: read once.
-    o, d = np.empty((n, 3)), np.empty((n, 3))
+    # The block's rays as columns (`lanes.watertight_columns` reads them so), checked and
+    # made unit (`rays.unit_ray`) if `unit`: the caller's arrays are read once.
+    rays = np.empty((9, n))
+    vector = unit and not f32 and COMPILED  # float64: the same in a vector loop
+    bad = _rays.unit_columns(o_in, d_in, i0, rays) if vector else 0
     step_o, step_d = (1 if len(o_in) > 1 else 0), (1 if len(d_in) > 1 else 0)
-    bad = 0
-    for i in range(n):
+    for i in range(0 if vector else n):
         a, b = (i0 + i) * step_o, (i0 + i) * step_d
         ox, oy, oz = float(o_in[a, 0]), float(o_in[a, 1]), float(o_in[a, 2])
         dx, dy, dz = float(d_in[b, 0]), float(d_in[b, 1]), float(d_in[b, 2])
@@ -77,39 +79,45 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
             if not ok:  # (the caller reports it: meanwhile a ray that does no harm)
                 bad += 1
                 ox, oy, oz, dx, dy, dz = 0.0, 0.0, 0.0, 1.0, 0.0, 0.0
-        o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2] = ox, oy, oz, dx, dy, dz
+        rays[0, i], rays[1, i], rays[2, i] = ox, oy, oz
+        rays[3, i], rays[4, i], rays[5, i] = dx, dy, dz
     widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
     at_given = _bvh.layout(n_nodes, n_faces)[7]
-    stack = _bvh.new_stack()
-    watertight, framed = 0, False
+    watertight, other, meshes = 0, False, False  # other: triangles tested one ray at a time
     for j in range(m):
-        watertight += info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT
+        triangle = info[3 * j] == TRIANGLE
+        watertight += triangle and info[3 * j + 1] == WATERTIGHT
+        other = other or (triangle and info[3 * j + 1] != WATERTIGHT)
+        meshes = meshes or info[3 * j] == MESH
     lanes = COMPILED and 0 < watertight <= lanes_max and not f32 and n >= LANES_MIN
     if lanes:
-        first, column = _lanes.watertight_first(o, d, 0, n, geom, info)
+        first, column = _lanes.watertight_columns(rays, geom, info)
     else:  # never read
         first, column = np.empty((0, 0)), np.full(m, -1, dtype=np.int64)
-    # Per ray: the triangles' frame (`ray_frame`) and the reciprocals of d for their
-    # boxes, worked out for the block at the first triangle that needs them.
-    frames = np.empty((n, 9))
-    ints = np.empty((n, 3), dtype=np.int64)
-    # The packed row hit, and its face in the mesh's own order, per ray.
-    rows = np.full(n, -1, dtype=np.int64)
-    local = np.full(n, -1, dtype=np.int64)
+    # Per ray, for the triangles tested one ray at a time: their frame (`ray_frame`) and
+    # the reciprocals of d for their boxes, worked out for the block at the first of them.
+    framed = False
+    size = n if other or (watertight > 0 and not lanes) else 0
+    frames = np.empty((size, 9))
+    ints = np.empty((size, 3), dtype=np.int64)
+    stack = _bvh.new_stack() if meshes else np.empty(0)
+    # The best t so far, the packed row hit and its face in the mesh's own order, per ray.
     best = np.full(n, INF)
+    row = np.full(n, -1, dtype=np.int64)
+    local = np.full(n, -1, dtype=np.int64)
     for j in range(m):
         kind, method = info[3 * j], info[3 * j + 1]
         g = WIDTH * j
         c = column[j]
-        if kind == TRIANGLE and c >= 0:
+        if c >= 0:  # a watertight triangle, in the lanes' table
             for i in range(n):
                 s = _ahead(first[c, i], t_min)
                 if s < best[i]:
-                    best[i], rows[i] = s, j
+                    best[i], row[i] = s, j
             continue
         if kind == TRIANGLE and not framed:
             for i in range(n):
-                dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
+                dx, dy, dz = rays[3, i], rays[4, i], rays[5, i]
                 ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
                 frames[i, 0], frames[i, 1], frames[i, 2] = vx, vy, vz
                 frames[i, 3], frames[i, 4], frames[i, 5] = sx, sy, sz
@@ -118,13 +126,14 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
                 ints[i, 0], ints[i, 1], ints[i, 2] = ev, kz, swap
             framed = True
         for i in range(n):
-            ox, oy, oz, dx, dy, dz = o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2]
+            ox, oy, oz = rays[0, i], rays[1, i], rays[2, i]
+            dx, dy, dz = rays[3, i], rays[4, i], rays[5, i]
             if kind == MESH:
                 s, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz, dx,
                                         dy, dz, best[i], -1, f32, int(geom[g]), -1.0, 0, ox, oy,
                                         oz, 0.0, t_min, stack)  # fmt: skip
                 if s < best[i]:
-                    best[i], rows[i], local[i] = s, j, f
+                    best[i], row[i], local[i] = s, j, f
                 continue
             if kind == SPHERE:
                 s = k.sphere_first(method, ox, oy, oz, dx, dy, dz, geom[g], geom[g + 1],
@@ -140,14 +149,15 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
                 s = INF  # (its box missed: the watertight test would miss it too)
             else:
                 s = framed_tuv(method, ox, oy, oz, ints[i, 0], frames[i, 0], frames[i, 1],
-                               frames[i, 2], ints[i, 1], ints[i, 2] != 0, frames[i, 3], frames[i, 4], frames[i, 5],
-                               geom[g], geom[g + 1], geom[g + 2], geom[g + 3], geom[g + 4],
-                               geom[g + 5], geom[g + 6], geom[g + 7], geom[g + 8], f32)[0]  # fmt: skip
+                               frames[i, 2], ints[i, 1], ints[i, 2] != 0, frames[i, 3],
+                               frames[i, 4], frames[i, 5], geom[g], geom[g + 1], geom[g + 2],
+                               geom[g + 3], geom[g + 4], geom[g + 5], geom[g + 6], geom[g + 7],
+                               geom[g + 8], f32)[0]  # fmt: skip
                 s = _ahead(s, t_min)
             if s < best[i]:
-                best[i], rows[i] = s, j
+                best[i], row[i] = s, j
     for i in range(n):
-        j = rows[i]
+        j = row[i]
         t[i0 + i] = best[i]
         hit[i0 + i] = info[3 * j + 2] if j >= 0 else -1
         if j >= 0 and info[3 * j] == MESH:

@@ -150,19 +150,27 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
 def watertight_first(o, d, i0, i1, geom, info):
     """(first, column): the first segment's watertight t of rays i0 to i1 - 1 at each
     of the scene's watertight triangles (see the module)."""
-    n, m = i1 - i0, len(info) // 3
+    n = i1 - i0
+    # The rays as columns (contiguous rows: what the vector loops read), room for their frames.
+    rays = np.empty((9, n))
+    for c in range(3):
+        for i in range(n):
+            rays[c, i], rays[3 + c, i] = o[i0 + i, c], d[i0 + i, c]
+    return watertight_columns(rays, geom, info)
+
+
+@jit
+def watertight_columns(rays, geom, info):
+    """`watertight_first` of the rays held as columns: rays[0:3] their origins' x, y and
+    z, rays[3:6] their directions'; rays[6:9] is overwritten (their frames)."""
+    n, m = rays.shape[1], len(info) // 3
     column = np.full(m, -1, dtype=np.int64)
     count = 0
     for j in range(m):
         if info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT:
             column[j] = count
             count += 1
-    # The rays as columns (contiguous rows: what the vector loops read) and their frames.
-    rays = np.empty((9, n))
     ints = np.empty((3, n), dtype=np.int64)
-    for c in range(3):
-        for i in range(n):
-            rays[c, i], rays[3 + c, i] = o[i0 + i, c], d[i0 + i, c]
     flag = np.empty(n, dtype=np.bool_)
     _frame_lanes(rays[3], rays[4], rays[5], rays[6], rays[7], rays[8], ints[0], ints[1],
                  ints[2], flag)  # fmt: skip
@@ -182,8 +190,7 @@ def watertight_first(o, d, i0, i1, geom, info):
                           ints[1], ints[2], q, first[c], flag)  # fmt: skip
         for i in range(n):
             if flag[i]:
-                r = i0 + i
-                first[c, i] = triangle_t(WATERTIGHT, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1],
-                                         d[r, 2], q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7],
-                                         q[8], False)  # fmt: skip
+                first[c, i] = triangle_t(WATERTIGHT, rays[0, i], rays[1, i], rays[2, i],
+                                         rays[3, i], rays[4, i], rays[5, i], q[0], q[1], q[2],
+                                         q[3], q[4], q[5], q[6], q[7], q[8], False)  # fmt: skip
     return first, column

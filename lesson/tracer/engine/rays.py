@@ -28,8 +28,9 @@ import math
 
 import numpy as np
 
+from .lanes import _vector
 from .tracer import _parallel, literally, prange
-from .triangle import COMPILED, _r, jit
+from .triangle import COMPILED, INF, _r, jit
 
 
 @_parallel
@@ -66,6 +67,42 @@ def unit_ray(ox, oy, oz, dx, dy, dz, f32):
     s = _r(_r(x * x, f32) + _r(y * y, f32), f32)
     s = _r(math.sqrt(_r(s + _r(z * z, f32), f32)), f32)
     return True, _r(x / s, f32), _r(y / s, f32), _r(z / s, f32)
+
+
+@jit
+def unit_columns(o_in, d_in, i0, rays):
+    """rays[0:3, i] and rays[3:6, i]: ray i0 + i of o_in, d_in ((1 or N, 3) float64, one
+    row broadcast) as `unit_ray` makes it, in a vector loop (`_unit_lanes`); returns
+    the number of bad rays, whose columns hold the harmless ray (0, 0, 0) + t (1, 0, 0)."""
+    step_o, step_d = (1 if len(o_in) > 1 else 0), (1 if len(d_in) > 1 else 0)
+    for c in range(3):
+        for i in range(rays.shape[1]):
+            rays[c, i], rays[3 + c, i] = o_in[(i0 + i) * step_o, c], d_in[(i0 + i) * step_d, c]
+    return _unit_lanes(rays[0], rays[1], rays[2], rays[3], rays[4], rays[5])
+
+
+@_vector
+def _unit_lanes(ox, oy, oz, dx, dy, dz):
+    """`unit_ray` (float64) of the rays (ox, oy, oz)[i] + t (dx, dy, dz)[i], in place: the
+    same operations without a branch, which LLVM compiles to vector code (rows, not
+    (N, 3) arrays: their strided reads kept it from doing so)."""
+    bad = 0
+    for i in range(len(ox)):
+        x0, y0, z0 = dx[i], dy[i], dz[i]
+        big = max(max(abs(x0), abs(y0)), abs(z0))
+        # (|x| < inf: finite, and not NaN, which compares false)
+        finite = (abs(ox[i]) < INF) & (abs(oy[i]) < INF) & (abs(oz[i]) < INF)
+        ok = finite & (abs(x0) < INF) & (abs(y0) < INF) & (abs(z0) < INF) & (big > 0)
+        x, y, z = x0 / big, y0 / big, z0 / big
+        s = math.sqrt((x * x + y * y) + z * z)
+        ox[i] = ox[i] if ok else 0.0
+        oy[i] = oy[i] if ok else 0.0
+        oz[i] = oz[i] if ok else 0.0
+        dx[i] = x / s if ok else 1.0
+        dy[i] = y / s if ok else 0.0
+        dz[i] = z / s if ok else 0.0
+        bad += not ok
+    return bad
 
 
 # One entry point per dtype, f32 fixed inside compiled code (as engine.tracer's).
