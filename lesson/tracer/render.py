@@ -22,8 +22,8 @@ How a pixel gets its colour (linear RGB, then sRGB):
    checkered ground plane z = (lowest point of the scene) under it.
 4. On the ground: checker colour (LIGHT or DARK squares of side CHECK) times
    (AMBIENT + (1 - AMBIENT) * max(0, n . SUN)), Lambert's law for the sun
-   direction SUN; a point that sees an object towards the sun (a shadow ray
-   traced with the same tracer) gets the ambient part only.
+   direction SUN; a point that sees an object towards the sun (a shadow ray,
+   `Scene.first_hits` of the same scene) gets the ambient part only.
 5. A ray that leaves the scene upwards sees the sky: HORIZON blended into
    ZENITH by the elevation of its direction, sqrt(max(0, d_z)); one leaving
    downwards with no ground under it sees HORIZON. A ray still bouncing after
@@ -75,7 +75,7 @@ def render(scene, camera, samples=1, max_bounces=None, buffers=False, srgb=True,
     `buffers=True` returns (image, index, depth): `index` (height, width) int,
     the object of `scene.objects` that each pixel's centre ray meets first (-1
     for none: sky or the added ground), and `depth` (height, width) float, the
-    distance to that hit (inf for none).
+    distance to that hit (inf for none): `Scene.first_hits` of the centre rays.
     """
     if not isinstance(camera, Camera):
         raise _validate.InputError(f"camera must be a lesson.Camera, got {camera!r}")
@@ -86,8 +86,7 @@ def render(scene, camera, samples=1, max_bounces=None, buffers=False, srgb=True,
     max_bounces = DEFAULT_BOUNCES if max_bounces is None else max_bounces
     origins, directions = camera.rays(samples)  # validates samples
     k2 = len(origins) // (camera.width * camera.height)
-    # The index buffer needs each ray's first event: keep them all when it is read from here.
-    keep = "all" if buffers and k2 == 1 else _keep_for(scene)
+    keep = _keep_for(scene)
     # Without planes, a ray that misses the box around the objects meets nothing:
     # it sees the environment at once, and only the others are traced.
     traced = _may_meet(scene, origins, directions) if max_bounces else None
@@ -113,17 +112,9 @@ def render(scene, camera, samples=1, max_bounces=None, buffers=False, srgb=True,
         image = to_srgb(image)
     if not buffers:
         return image
-    index = np.full(camera.width * camera.height, -1)
-    depth = np.full(camera.width * camera.height, np.inf)
-    if k2 > 1:  # the centre rays, a first event each
-        origins, directions = camera.rays(1)
-        traced = _may_meet(scene, origins, directions)
-        o, d = (origins, directions) if traced is None else (origins[traced], directions[traced])
-        with np.errstate(all="ignore"):
-            paths = scene.trace_many(o, d, max_bounces=1, keep="last")
-    traced = slice(None) if traced is None else traced
-    index[traced], depth[traced] = first_hits(paths, origins[traced])
-    return image, index.reshape(camera.shape), depth.reshape(camera.shape)
+    # The centre rays' first hits: the object and the distance (unit directions).
+    hits = scene.first_hits(*camera.rays(1))
+    return image, hits.hits.reshape(camera.shape), hits.t.reshape(camera.shape)
 
 
 def _first_split(scene, origins, directions, paths, traced, colour, max_bounces, wavelength):
@@ -231,19 +222,6 @@ def _rows(paths):
     ray = np.repeat(np.arange(len(kept)), kept)
     local = np.arange(len(ray)) - paths.offsets[:-1][ray]
     return ray, local
-
-
-def first_hits(paths, origins):
-    """(index, depth) of each ray's first event: the object, the distance (-1, inf if none).
-    `paths` must hold each ray's first event (keep="all", or at most one event a ray)."""
-    n = len(paths.count)
-    index = np.full(n, -1)
-    depth = np.full(n, np.inf)
-    hit = np.flatnonzero(paths.count > 0)
-    row = paths.offsets[:-1][hit]
-    index[hit] = paths.flat_hits[row]
-    depth[hit] = np.linalg.norm(paths.flat_points[row] - origins[hit], axis=1)
-    return index, depth
 
 
 # === Shading === #
@@ -365,12 +343,11 @@ def _sunlit(scene, p, n):
     sun = np.broadcast_to(SUN, p.shape)
     # Only a ray that meets the box of the finite objects can be blocked by one.
     near = _meets_box(scene, start, sun)
-    shadow = scene.trace_many(start[near], sun[near], max_bounces=1, keep="last")
-    first, _ = first_hits(shadow, start[near])
+    first = scene.first_hits(start[near], sun[near]).hits
     # Another plane is no shadow-caster here: only finite objects cast shadows.
     flat = np.array([obj.infinite for obj in scene.objects] + [False])
     blocked = np.zeros(len(p), dtype=bool)
-    blocked[near] = (shadow.count > 0) & ~flat[first]
+    blocked[near] = (first >= 0) & ~flat[first]
     return (~blocked).astype(float)
 
 
