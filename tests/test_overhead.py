@@ -25,6 +25,7 @@ from test_engine import assert_same
 
 import lesson
 from lesson import Scene, Sphere, _validate
+from lesson.tracer import allocator
 from lesson.tracer import scene as scene_module
 from lesson.tracer.scenefile import load_scene
 
@@ -395,6 +396,37 @@ def test_a_large_answers_pages_are_used_again_after_other_calls(tmp_path):
         pytest.skip(f"{faults[0]} faults for 75 MB of new memory: huge pages, the test cannot tell")
     assert events > 400_000  # half the rays hit the triangle
     assert max(faults[1:]) < 100, f"{faults} page faults a call"
+
+
+def test_first_hits_tell_the_allocator_what_they_held(tmp_path):
+    # `Scene.first_hits` of many rays holds its answer (24 bytes a ray) and, through
+    # the numpy backend, the rays' checked copies (48 more). Each call tells
+    # `allocator.keep_freed` so, and the trim threshold rises to twice that: the next
+    # call reuses those pages rather than faulting them in anew. (Before, the compiled
+    # call after a numpy one faulted its 24 MB in every time in benchmarks/peers.py,
+    # 5828 faults, and took 40 ms rather than 27.)
+    script = tmp_path / "first_trim.py"
+    script.write_text(
+        "import json\n"
+        "import numpy as np\n"
+        "from lesson import Scene, Triangle\n"
+        "from lesson.tracer import allocator, scene\n"
+        "tri = [Triangle([-1, -1, 0], [1, -1, 0], [0, 1, 0])]\n"
+        "n = 600_000\n"
+        "o, d = np.zeros((n, 3)), np.tile([0.1, 0.2, 1.0], (n, 1))\n"
+        "trims = []\n"
+        "for backend in ['numba', 'numpy'] if scene._numba_available() else ['numpy']:\n"
+        "    Scene(tri, backend=backend).first_hits(o, d)\n"
+        "    trims.append(allocator._trim)\n"
+        "print(json.dumps([allocator.keep_freed(), trims]))\n"
+    )
+    kept, trims = _run_json(script)
+    if not kept:
+        pytest.skip("not glibc: lesson leaves the allocator alone")
+    n = 600_000
+    assert trims[-1] >= 2 * 72 * n  # numpy: the copies and the answer
+    if len(trims) == 2:  # compiled, the rays are read where they are: the answer only
+        assert trims[0] == max(2 * 24 * n, 2 * allocator.MMAP_MAX)
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])

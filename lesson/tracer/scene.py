@@ -514,23 +514,30 @@ class Scene:
         >>> hits.t.tolist(), hits.hits.tolist()
         ([2.0, 1.0, inf], [1, 0, -1])
         """
-        allocator.keep_freed()  # (the answer's pages reused from call to call)
+        allocator.keep_freed()  # (once: freed answers' pages reused, not faulted in anew)
+        hits, copies = None, 0
         if self.backend == "numba":
             from .engine import rays
 
             given = rays.rows(origins, directions)
             if given is not None:  # checked and made unit by the compiled search itself
                 hits = self._engine_first(*given, unit=True)
-                if hits is not None:
-                    return hits
-            return self._engine_first(*self._rays(origins, directions), unit=False)
-        o, d = self._rays(origins, directions)
+        if hits is None:
+            o, d = self._rays(origins, directions)
+            copies = o.nbytes + d.nbytes
+            hits = self._engine_first(o, d) if self.backend == "numba" else self._numpy_first(o, d)
+        # What the call held, which the next call is likely to take again: kept when freed.
+        allocator.keep_freed(copies + hits.t.nbytes + hits.hits.nbytes + hits.faces.nbytes)
+        return hits
+
+    def _numpy_first(self, o, d):
+        """`first_hits` of checked rays o, d by the numpy kernels, in chunks."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
         hits, faces = np.full(len(o), -1), np.full(len(o), -1)
         size = max(1, CHUNK_PAIRS // max(len(self.objects), 1))
         for a in range(0, len(o), size):
             part = slice(a, a + size)
-            t[part], hits[part], faces[part] = self._first_numpy(o[part], d[part])
+            t[part], hits[part], faces[part] = self._numpy_first_chunk(o[part], d[part])
         return Hits(t, hits, faces)
 
     def trace_tree(self, p0, v0, min_power=1e-6, max_depth=32, wavelength=None):
@@ -798,7 +805,6 @@ class Scene:
         )  # fmt: skip
         if bad:
             return None
-        allocator.keep_freed(t.nbytes + hits.nbytes + faces.nbytes)
         return Hits(t.astype(o.dtype, copy=False), hits, faces)
 
     def _one_ray_tracer(self, dtype):
@@ -920,7 +926,7 @@ class Scene:
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
         return t, obj
 
-    def _first_numpy(self, o, d):
+    def _numpy_first_chunk(self, o, d):
         """`first_hits`' (t, hits, faces) of rays o, d by the numpy kernels."""
         t, obj = self._nearest(o, d, np.full(len(o), -1), np.zeros(len(o), dtype=bool), o)
         faces = np.full(len(o), -1)
