@@ -15,7 +15,7 @@ import pytest
 from lesson import Hits, InputError, Mesh, Plane, Scene, Sphere, Triangle
 from lesson.numerics import catalogue
 from lesson.tracer import scene as scene_module
-from lesson.tracer.engine import tracer
+from lesson.tracer.engine import first
 
 BACKENDS = ["numpy", "numba"] if scene_module._numba_available() else ["numpy"]
 needs_numba = pytest.mark.skipif(len(BACKENDS) < 2, reason="numba is not installed")
@@ -117,19 +117,49 @@ def test_both_backends_agree(dtype):
 
 @needs_numba
 def test_the_lanes_and_one_ray_at_a_time_give_the_same_bits(monkeypatch):
-    """Blocks of many rays among watertight triangles read the lanes; with LANES_MAX
-    = 0 each triangle is tested by the scalar code; in slices of 100 rays the blocks
-    are too small for the lanes. The same bits every way."""
+    """Blocks of many rays test the watertight triangles and the small mesh (12 faces)
+    in the lanes; with `first.LANES_MAX` = 0 the scalar code tests each triangle and
+    searches the mesh's tree; in slices of 100 rays the blocks are too small for the
+    lanes (fewer than LANES_MIN rays). The same bits every way."""
     objects, o, d = every_kind(7, 4096)
     scene = Scene(objects, backend="numba")
     whole = scene.first_hits(o, d)
     parts = [scene.first_hits(o[i : i + 100], d[i : i + 100]) for i in range(0, len(o), 100)]
-    monkeypatch.setattr(tracer, "LANES_MAX", 0)
+    monkeypatch.setattr(first, "LANES_MAX", 0)
     unlaned = scene.first_hits(o, d)
     for name in ("t", "hits", "faces"):
         a = getattr(whole, name)
         for b in (np.concatenate([getattr(p, name) for p in parts]), getattr(unlaned, name)):
             assert np.array_equal(a.view(np.uint8), b.view(np.uint8)), name
+
+
+@needs_numba
+@pytest.mark.parametrize("scale", [1e-150, 1.0, 1e150])
+def test_a_small_mesh_in_the_lanes_is_its_tree(scale, monkeypatch):
+    """A mesh of at most LANES_MAX faces is tested face by face in the lanes, its tree
+    left alone. Rays from inside a closed octahedron aimed at its vertices and at points
+    of its edges (where faces tie, and the lower face must win), at three scales: every
+    ray hits, and t, object and face are the tree's bits (LANES_MAX = 0)."""
+    rng = np.random.default_rng(12)
+    octahedron = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]])
+    faces = [[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4], [1, 0, 5], [2, 1, 5], [3, 2, 5], [0, 3, 5]]
+    mesh = Mesh(scale * (octahedron + 0.1 * rng.normal(size=(6, 3))), faces)
+    assert len(mesh) <= first.LANES_MAX
+    v = mesh.vertices
+    edges = [(a, b) for f in faces for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))]
+    n = 3000
+    pick = rng.integers(0, len(edges), n)
+    w = rng.choice([0.0, 0.25, 0.5, 1.0], n)[:, None]
+    target = (1 - w) * v[[edges[k][0] for k in pick]] + w * v[[edges[k][1] for k in pick]]
+    o = scale * rng.uniform(-0.3, 0.3, (n, 3))
+    scene = Scene([Sphere(scale * np.array([5.0, 5, 5]), scale), mesh], backend="numba")
+    laned = scene.first_hits(o, target - o)
+    assert np.all(laned.hits == 1) and np.all(np.isfinite(laned.t))
+    monkeypatch.setattr(first, "LANES_MAX", 0)
+    tree = scene.first_hits(o, target - o)
+    for name in ("t", "hits", "faces"):
+        a, b = getattr(laned, name), getattr(tree, name)
+        assert np.array_equal(a.view(np.uint8), b.view(np.uint8)), name
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -66,9 +66,11 @@ def test_mesh_crossover_runs():
         assert all(r > 0 for r in python_columns), row
 
 
-def test_lanes_crossover_runs():
-    """benchmarks/lanes_crossover.py runs (it needs numba): a row per triangle count,
-    after checking that the lanes and the one-ray path give the same bits."""
+@pytest.mark.parametrize("how", [[], ["--first-hits"], ["--mesh"]])
+def test_lanes_crossover_runs(how):
+    """benchmarks/lanes_crossover.py runs (it needs numba), for Triangles by trace_many
+    and by first_hits and for a Mesh: a row per triangle count, after checking that the
+    lanes and the one-ray path give the same bits."""
     import os
     import subprocess
     import sys
@@ -80,7 +82,7 @@ def test_lanes_crossover_runs():
     script = PEERS.parent / "lanes_crossover.py"
     env = {**os.environ, "PYTHONPATH": str(PEERS.parents[1])}
     out = subprocess.run([sys.executable, str(script), "--rays", "3000", "--triangles", "2,9",
-                          "--rounds", "1"], capture_output=True, text=True, env=env,
+                          "--rounds", "1", *how], capture_output=True, text=True, env=env,
                          timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     rows = [line.split() for line in out.stdout.splitlines()[2:-1]]

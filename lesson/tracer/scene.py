@@ -801,7 +801,7 @@ class Scene:
         hits, faces = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
         bad = first.first_rays(o.dtype == np.float32)(
             np.ascontiguousarray(o, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64),
-            unit, geom, info, t_min, *meshes, tracer.LANES_MAX, t, hits, faces,
+            unit, geom, info, t_min, *meshes, first.LANES_MAX, t, hits, faces,
         )  # fmt: skip
         if bad:
             return None

@@ -20,8 +20,9 @@ and the one a camera asks first.
 The search runs the other way round from `trace_range`'s: object after object,
 each over all the rays of a block (the best t so far kept per ray, so a ray
 ends up with the same object as one searched alone). The kind is then decided
-once per object, not once per ray and object, and the watertight triangles come
-from `lanes.watertight_first`, the block's rays at a triangle in one vector loop.
+once per object, not once per ray and object, and the watertight triangles, and the
+faces of a small mesh (`LANES_MAX`), go through `lanes.t_column`: the block's rays at
+a triangle in one vector loop, with the scalar test's bits.
 
 >>> from lesson.tracer.engine.tracer import pack
 >>> from lesson import Scene, Sphere
@@ -56,15 +57,22 @@ from .tracer import (
 )
 from .triangle import COMPILED, INF, framed_tuv, jit, ray_frame
 
+# The lanes (`first_range`) test every watertight Triangle of a scene, and each watertight
+# mesh of up to LANES_MAX faces face by face rather than through its tree: first hits on one
+# thread, benchmarks/lanes_crossover.py --first-hits (Triangles, 2 to 96 of them: the lanes
+# 1.7-3.4x faster than the one-ray tests) and --mesh (the lanes 2.0-3.0x faster at 4 to 16
+# faces, 1.13-1.40x at 32 to 40, 0.92-0.99x at 48).
+LANES_MAX = 40
+
 
 @jit
 def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i, n_nodes,
                 n_faces, lanes_max, t, hit, face):  # fmt: skip
     """The nearest hits of rays i0 to i1 - 1 of o_in, d_in, written to t, hit and face
-    (see the module), and the number of bad rays among them; lanes for up to lanes_max
-    watertight triangles, as `trace_range`."""
+    (see the module), and the number of bad rays among them; meshes of up to lanes_max
+    faces in the lanes (`LANES_MAX`; 0: no lanes)."""
     n, m = i1 - i0, len(info) // 3
-    # The block's rays as columns (`lanes.watertight_columns` reads them so), checked and
+    # The block's rays as columns (`lanes.t_column` reads them so), checked and
     # made unit (`rays.unit_ray`) if `unit`: the caller's arrays are read once.
     rays = np.empty((9, n))
     vector = unit and not f32 and COMPILED  # float64: the same in a vector loop
@@ -82,22 +90,30 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
         rays[0, i], rays[1, i], rays[2, i] = ox, oy, oz
         rays[3, i], rays[4, i], rays[5, i] = dx, dy, dz
     widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
-    at_given = _bvh.layout(n_nodes, n_faces)[7]
-    watertight, other, meshes = 0, False, False  # other: triangles tested one ray at a time
+    _, at_q1, at_q2, at_q3, _, _, at_face, at_given = _bvh.layout(n_nodes, n_faces)
+    # Which objects the lanes test in full, every ray of the block at a triangle at once
+    # (compiled float64, for enough rays; `LANES_MAX`): the watertight triangles, and each
+    # watertight mesh of at most lanes_max faces (brute force, not its tree); none for 0.
+    vector = COMPILED and not f32 and n >= LANES_MIN and lanes_max > 0
+    full = np.zeros(m, dtype=np.bool_)
+    other, meshes = False, False  # triangles tested one ray at a time; trees searched
     for j in range(m):
-        triangle = info[3 * j] == TRIANGLE
-        watertight += triangle and info[3 * j + 1] == WATERTIGHT
-        other = other or (triangle and info[3 * j + 1] != WATERTIGHT)
-        meshes = meshes or info[3 * j] == MESH
-    lanes = COMPILED and 0 < watertight <= lanes_max and not f32 and n >= LANES_MIN
-    if lanes:
-        first, column = _lanes.watertight_columns(rays, geom, info)
+        kind, watertight_j = info[3 * j], info[3 * j + 1] == WATERTIGHT
+        if kind == TRIANGLE:
+            full[j] = vector and watertight_j
+        elif kind == MESH:
+            full[j] = vector and watertight_j and geom[WIDTH * j + 3] <= lanes_max
+        other = other or (kind == TRIANGLE and not full[j])
+        meshes = meshes or (kind == MESH and not full[j])
+    if vector and np.any(full):
+        lane_ints, lane_flag = _lanes.frame_columns(rays)  # (their frames in rays[6:9])
     else:  # never read
-        first, column = np.empty((0, 0)), np.full(m, -1, dtype=np.int64)
+        lane_ints, lane_flag = np.empty((3, 0), dtype=np.int64), np.empty(0, dtype=np.bool_)
+    column, q, best_j, face_j = np.empty(n), np.empty(9), np.empty(n), np.empty(n, np.int64)
     # Per ray, for the triangles tested one ray at a time: their frame (`ray_frame`) and
     # the reciprocals of d for their boxes, worked out for the block at the first of them.
     framed = False
-    size = n if other or (watertight > 0 and not lanes) else 0
+    size = n if other else 0
     frames = np.empty((size, 9))
     ints = np.empty((size, 3), dtype=np.int64)
     stack = _bvh.new_stack() if meshes else np.empty(0)
@@ -108,12 +124,31 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
     for j in range(m):
         kind, method = info[3 * j], info[3 * j + 1]
         g = WIDTH * j
-        c = column[j]
-        if c >= 0:  # a watertight triangle, in the lanes' table
+        if full[j] and kind == TRIANGLE:
+            _lanes.t_column(rays, lane_ints, lane_flag, geom[g : g + 9], column)
             for i in range(n):
-                s = _ahead(first[c, i], t_min)
+                s = _ahead(column[i], t_min)
                 if s < best[i]:
                     best[i], row[i] = s, j
+            continue
+        if full[j]:  # a small mesh: each face at once, the nearest beyond t_min before best,
+            # ties to the lower face (as `bvh_nearest` finds it)
+            best_j[:] = best
+            face_j[:] = -1
+            off = int(geom[g + 1])
+            for tri in range(off, off + int(geom[g + 3])):
+                for c in range(3):
+                    q[c], q[3 + c] = mesh_f[at_q1 + 3 * tri + c], mesh_f[at_q2 + 3 * tri + c]
+                    q[6 + c] = mesh_f[at_q3 + 3 * tri + c]
+                _lanes.t_column(rays, lane_ints, lane_flag, q, column)
+                f = mesh_i[at_face + tri]
+                for i in range(n):
+                    s, b = column[i], best_j[i]
+                    if s > t_min and (s < b or (s == b and 0 <= face_j[i] and f < face_j[i])):
+                        best_j[i], face_j[i] = s, f
+            for i in range(n):
+                if face_j[i] >= 0:
+                    best[i], row[i], local[i] = best_j[i], j, face_j[i]
             continue
         if kind == TRIANGLE and not framed:
             for i in range(n):

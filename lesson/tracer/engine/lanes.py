@@ -163,13 +163,27 @@ def watertight_first(o, d, i0, i1, geom, info):
 def watertight_columns(rays, geom, info):
     """`watertight_first` of the rays held as columns: rays[0:3] their origins' x, y and
     z, rays[3:6] their directions'; rays[6:9] is overwritten (their frames)."""
-    n, m = rays.shape[1], len(info) // 3
+    m = len(info) // 3
     column = np.full(m, -1, dtype=np.int64)
     count = 0
     for j in range(m):
         if info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT:
             column[j] = count
             count += 1
+    ints, flag = frame_columns(rays)
+    first = np.empty((count, rays.shape[1]))
+    for j in range(m):
+        if column[j] >= 0:
+            t_column(rays, ints, flag, geom[WIDTH * j : WIDTH * j + 9], first[column[j]])
+    return first, column
+
+
+@jit
+def frame_columns(rays):
+    """(ints (3, n), flag (n,)): the frames (`triangle.ray_frame`) of the directions
+    rays[3:6], (sx, sy, sz) written to rays[6:9] and (kz, swap, ev) to ints; flag is
+    room for `t_column`."""
+    n = rays.shape[1]
     ints = np.empty((3, n), dtype=np.int64)
     flag = np.empty(n, dtype=np.bool_)
     _frame_lanes(rays[3], rays[4], rays[5], rays[6], rays[7], rays[8], ints[0], ints[1],
@@ -180,17 +194,17 @@ def watertight_columns(rays, geom, info):
                                                           False)  # fmt: skip
             rays[6, i], rays[7, i], rays[8, i] = sx, sy, sz
             ints[0, i], ints[1, i], ints[2, i] = kz, swap, ev
-    first = np.empty((count, n))
-    for j in range(m):
-        c = column[j]
-        if c < 0:
-            continue
-        q = geom[WIDTH * j : WIDTH * j + 9]
-        _watertight_lanes(rays[0], rays[1], rays[2], rays[6], rays[7], rays[8], ints[0],
-                          ints[1], ints[2], q, first[c], flag)  # fmt: skip
-        for i in range(n):
-            if flag[i]:
-                first[c, i] = triangle_t(WATERTIGHT, rays[0, i], rays[1, i], rays[2, i],
-                                         rays[3, i], rays[4, i], rays[5, i], q[0], q[1], q[2],
-                                         q[3], q[4], q[5], q[6], q[7], q[8], False)  # fmt: skip
-    return first, column
+    return ints, flag
+
+
+@jit
+def t_column(rays, ints, flag, q, t):
+    """t[i]: the watertight t of ray i of the columns (framed by `frame_columns`) at the
+    triangle q (9,), by the vector loop, and by the scalar test for the rays it flags."""
+    _watertight_lanes(rays[0], rays[1], rays[2], rays[6], rays[7], rays[8], ints[0], ints[1],
+                      ints[2], q, t, flag)  # fmt: skip
+    for i in range(len(t)):
+        if flag[i]:
+            t[i] = triangle_t(WATERTIGHT, rays[0, i], rays[1, i], rays[2, i], rays[3, i],
+                              rays[4, i], rays[5, i], q[0], q[1], q[2], q[3], q[4], q[5], q[6],
+                              q[7], q[8], False)  # fmt: skip

@@ -88,8 +88,8 @@ def pack(groups, dtype):
     """(geom, info, meshes) of a scene's `_Group`s, in the groups' order, geometry in
     `dtype` and then float64 (a float32 scene's values, held exactly).
 
-    A mesh is one row: geom holds its tree's root in the packed BVH and the
-    offset of its faces in the packed per-face arrays. `meshes` is the packed
+    A mesh is one row: geom holds its tree's root in the packed BVH, the
+    offset of its faces in the packed per-face arrays, its extent and its faces' number. `meshes` is the packed
     BVH (`bvh.pack`) flattened with each kept face's unit normal in `dtype` and
     its number as given, mesh after mesh (`bvh.flatten`: (mesh_f, mesh_i,
     n_nodes, n_faces); dummies for none)."""
@@ -101,10 +101,10 @@ def pack(groups, dtype):
         method = METHOD_ID[kind][g.method]
         if kind == MESH:
             meshes = g.arrays(dt)[0]
-            cols = np.zeros((len(meshes), 3))
+            cols = np.zeros((len(meshes), 4))
             for j, mesh in enumerate(meshes):
-                # Its tree's root, its faces' offset, its size for the spawn delta.
-                cols[j] = len(trees), faces, float(dt.type(mesh.extent()))
+                # Its tree's root, its faces' offset, its size for the spawn delta, its faces.
+                cols[j] = len(trees), faces, float(dt.type(mesh.extent())), len(mesh)
                 trees.append(mesh.bvh(dt))
                 normals.append(mesh.normals.astype(dt).astype(np.float64))
                 given.append(mesh.face_index)
