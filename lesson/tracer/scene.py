@@ -506,7 +506,8 @@ class Scene:
         faces; its point is o + t d, but at a sphere, where the tracer works the
         point out in the sphere's own frame), without the event: no point, no new
         direction, no next origin. Rays as for `trace_many`; t is in units of the
-        unit direction. Compiled, the question Embree's rtcIntersect answers, as fast.
+        unit direction. The question Embree's rtcIntersect answers (benchmarks/peers.py
+        times the two on the same rays).
 
         >>> from lesson import Plane, Sphere
         >>> scene = Scene([Plane([0, 0, -1], [0, 0, 1]), Sphere([0, 0, 3], 1)])
