@@ -13,6 +13,10 @@ It answers None for anything else: input that is not a float array, shapes
 that `_rays` refuses, and a bad ray (not finite, or a zero direction); the
 caller then takes the numpy checks, which raise their error and message.
 
+`Scene.first_hits` writes no copies: `rows` hands it the caller's arrays, and
+`engine.first` checks each block as it reads it, with `unit_ray` (float32) or
+`unit_columns` (float64: the block as columns, one vector loop), the same bits.
+
 The pass itself (compiled, or plain Python without numba), one origin for two rays:
 
 >>> o, d = np.empty((2, 3)), np.empty((2, 3))

@@ -88,11 +88,11 @@ def pack(groups, dtype):
     """(geom, info, meshes) of a scene's `_Group`s, in the groups' order, geometry in
     `dtype` and then float64 (a float32 scene's values, held exactly).
 
-    A mesh is one row: geom holds its tree's root in the packed BVH, the
-    offset of its faces in the packed per-face arrays, its extent and its faces' number. `meshes` is the packed
-    BVH (`bvh.pack`) flattened with each kept face's unit normal in `dtype` and
-    its number as given, mesh after mesh (`bvh.flatten`: (mesh_f, mesh_i,
-    n_nodes, n_faces); dummies for none)."""
+    A mesh is one row: geom holds its tree's root in the packed BVH, the offset
+    of its faces in the packed per-face arrays, its extent and its number of
+    faces. `meshes` is the packed BVH (`bvh.pack`) flattened with each kept
+    face's unit normal in `dtype` and its number as given, mesh after mesh
+    (`bvh.flatten`: (mesh_f, mesh_i, n_nodes, n_faces); dummies for none)."""
     rows, info, trees, normals, given = [], [], [], [], []
     faces = 0
     dt = np.dtype(dtype)
