@@ -208,7 +208,7 @@ def test_the_rays_checked_in_blocks_have_the_bits_of_the_scenes_checks():
     checked_o, checked_d = rays.checked(o, d)
     columns = np.empty((9, 256))
     for i0 in range(0, n, 256):
-        assert rays.unit_columns(o, d, i0, columns) == 0
+        assert rays.unit_columns(o, d, i0, columns, True, False) == 0
         for c in range(3):
             assert np.array_equal(
                 columns[c].view(np.uint64), checked_o[i0 : i0 + 256, c].view(np.uint64)
@@ -224,8 +224,8 @@ def test_the_rays_checked_in_blocks_have_the_bits_of_the_scenes_checks():
         -np.inf,
         0,
     )
-    assert rays.unit_columns(bad_o, bad_d, 0, columns) == 5
-    assert rays.unit_columns(o[:1], d, 256, columns) == 0  # one origin for all
+    assert rays.unit_columns(bad_o, bad_d, 0, columns, True, False) == 5
+    assert rays.unit_columns(o[:1], d, 256, columns, True, False) == 0  # one origin for all
     assert np.all(columns[0] == o[0, 0])
 
 

@@ -6,7 +6,7 @@
 writes, for ray i of o, d (N, 3; or one row of either, for every ray), the
 t of its nearest hit beyond t_min (inf for none), the number of the object hit
 (-1) and, for a mesh, the face hit as numbered when given (-1). With `unit` the
-rays are first checked and their directions made unit (`rays.unit_ray`, the
+rays are first checked and their directions made unit (`rays.unit_columns`, the
 bits of `Scene._rays`) as each block reads them, rather than in a pass of their
 own that writes them out; it returns the number of bad rays (not finite, or a
 zero direction), whose answers mean nothing: the caller reports them.
@@ -72,23 +72,10 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
     (see the module), and the number of bad rays among them; meshes of up to lanes_max
     faces in the lanes (`LANES_MAX`; 0: no lanes)."""
     n, m = i1 - i0, len(info) // 3
-    # The block's rays as columns (`lanes.t_column` reads them so), checked and
-    # made unit (`rays.unit_ray`) if `unit`: the caller's arrays are read once.
+    # The block's rays as columns (`lanes.t_column` reads them so), checked and made
+    # unit if `unit` (`rays.unit_columns`): the caller's arrays are read once.
     rays = np.empty((9, n))
-    vector = unit and not f32 and COMPILED  # float64: the same in a vector loop
-    bad = _rays.unit_columns(o_in, d_in, i0, rays) if vector else 0
-    step_o, step_d = (1 if len(o_in) > 1 else 0), (1 if len(d_in) > 1 else 0)
-    for i in range(0 if vector else n):
-        a, b = (i0 + i) * step_o, (i0 + i) * step_d
-        ox, oy, oz = float(o_in[a, 0]), float(o_in[a, 1]), float(o_in[a, 2])
-        dx, dy, dz = float(d_in[b, 0]), float(d_in[b, 1]), float(d_in[b, 2])
-        if unit:
-            ok, dx, dy, dz = _rays.unit_ray(ox, oy, oz, dx, dy, dz, f32)
-            if not ok:  # (the caller reports it: meanwhile a ray that does no harm)
-                bad += 1
-                ox, oy, oz, dx, dy, dz = 0.0, 0.0, 0.0, 1.0, 0.0, 0.0
-        rays[0, i], rays[1, i], rays[2, i] = ox, oy, oz
-        rays[3, i], rays[4, i], rays[5, i] = dx, dy, dz
+    bad = _rays.unit_columns(o_in, d_in, i0, rays, unit, f32)
     widen = _bvh.WIDEN32 if f32 else _bvh.WIDEN
     _, at_q1, at_q2, at_q3, _, _, at_face, at_given = _bvh.layout(n_nodes, n_faces)
     # Which objects the lanes test in full, every ray of the block at a triangle at once

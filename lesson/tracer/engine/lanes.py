@@ -150,28 +150,20 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
 def watertight_first(o, d, i0, i1, geom, info):
     """(first, column): the first segment's watertight t of rays i0 to i1 - 1 at each
     of the scene's watertight triangles (see the module)."""
-    n = i1 - i0
-    # The rays as columns (contiguous rows: what the vector loops read), room for their frames.
-    rays = np.empty((9, n))
-    for c in range(3):
-        for i in range(n):
-            rays[c, i], rays[3 + c, i] = o[i0 + i, c], d[i0 + i, c]
-    return watertight_columns(rays, geom, info)
-
-
-@jit
-def watertight_columns(rays, geom, info):
-    """`watertight_first` of the rays held as columns: rays[0:3] their origins' x, y and
-    z, rays[3:6] their directions'; rays[6:9] is overwritten (their frames)."""
-    m = len(info) // 3
+    n, m = i1 - i0, len(info) // 3
     column = np.full(m, -1, dtype=np.int64)
     count = 0
     for j in range(m):
         if info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT:
             column[j] = count
             count += 1
+    # The rays as columns (contiguous rows: what the vector loops read), room for their frames.
+    rays = np.empty((9, n))
+    for c in range(3):
+        for i in range(n):
+            rays[c, i], rays[3 + c, i] = o[i0 + i, c], d[i0 + i, c]
     ints, flag = frame_columns(rays)
-    first = np.empty((count, rays.shape[1]))
+    first = np.empty((count, n))
     for j in range(m):
         if column[j] >= 0:
             t_column(rays, ints, flag, geom[WIDTH * j : WIDTH * j + 9], first[column[j]])

@@ -14,8 +14,8 @@ that `_rays` refuses, and a bad ray (not finite, or a zero direction); the
 caller then takes the numpy checks, which raise their error and message.
 
 `Scene.first_hits` writes no copies: `rows` hands it the caller's arrays, and
-`engine.first` checks each block as it reads it, with `unit_ray` (float32) or
-`unit_columns` (float64: the block as columns, one vector loop), the same bits.
+`engine.first` checks each block as it reads it (`unit_columns`: the block as
+columns, `unit_ray` on each ray, or for float64 one vector loop), the same bits.
 
 The pass itself (compiled, or plain Python without numba), one origin for two rays:
 
@@ -74,15 +74,30 @@ def unit_ray(ox, oy, oz, dx, dy, dz, f32):
 
 
 @jit
-def unit_columns(o_in, d_in, i0, rays):
+def unit_columns(o_in, d_in, i0, rays, unit, f32):
     """rays[0:3, i] and rays[3:6, i]: ray i0 + i of o_in, d_in ((1 or N, 3) float64, one
-    row broadcast) as `unit_ray` makes it, in a vector loop (`_unit_lanes`); returns
-    the number of bad rays, whose columns hold the harmless ray (0, 0, 0) + t (1, 0, 0)."""
+    row broadcast), with `unit` checked and made unit as `unit_ray` makes it (compiled
+    float64: in a vector loop, `_unit_lanes`), else as given; returns the number of bad
+    rays, whose columns hold the harmless ray (0, 0, 0) + t (1, 0, 0)."""
+    n = rays.shape[1]
     step_o, step_d = (1 if len(o_in) > 1 else 0), (1 if len(d_in) > 1 else 0)
     for c in range(3):
-        for i in range(rays.shape[1]):
+        for i in range(n):
             rays[c, i], rays[3 + c, i] = o_in[(i0 + i) * step_o, c], d_in[(i0 + i) * step_d, c]
-    return _unit_lanes(rays[0], rays[1], rays[2], rays[3], rays[4], rays[5])
+    if not unit:
+        return 0
+    if COMPILED and not f32:
+        return _unit_lanes(rays[0], rays[1], rays[2], rays[3], rays[4], rays[5])
+    bad = 0
+    for i in range(n):
+        ox, oy, oz = float(rays[0, i]), float(rays[1, i]), float(rays[2, i])
+        ok, x, y, z = unit_ray(ox, oy, oz, float(rays[3, i]), float(rays[4, i]),
+                               float(rays[5, i]), f32)  # fmt: skip
+        if not ok:
+            bad += 1
+            rays[0, i], rays[1, i], rays[2, i], x, y, z = 0.0, 0.0, 0.0, 1.0, 0.0, 0.0
+        rays[3, i], rays[4, i], rays[5, i] = x, y, z
+    return bad
 
 
 @_vector
