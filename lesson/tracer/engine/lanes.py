@@ -49,6 +49,7 @@ from .triangle import (
     TOP64,
     WATERTIGHT,
     _bits,
+    _float,
     _max3,
     _permute,
     jit,
@@ -82,9 +83,15 @@ def _exponent(big):
 
 @jit
 def _pow2(n):
-    """(2**n, ok): `triangle._ldexp(x, n)` is x * 2**n when ok (n within the table)."""
+    """(2**n, ok): `triangle._ldexp(x, n)` is x * 2**n when ok (n within the table).
+    Compiled, 2**n is made from its bits (its exponent field n + 1023, its fraction
+    0), the table's value: a load from the table in a vector loop is a gather, which
+    took more time than the rest of a sphere's test."""
     ok = (n >= -1022) & (n <= 1023)
-    return _POW2[min(max(n, -1022), 1023) + 1022], ok
+    n = min(max(n, -1022), 1023)
+    if COMPILED:
+        return _float((n + 1023) << 52), ok
+    return _POW2[n + 1022], ok
 
 
 @jit

@@ -14,7 +14,10 @@ or more (float64, compiled) in a scene of up to `LANES_MAX` watertight triangles
 from `lanes.watertight_first`, every ray of the block at each triangle in one
 vector loop, with the scalar test's bits (exercise 4's first hits, 2e5 rays on
 one thread, went from about 102 to 80 ns a ray); later segments start where
-each ray's last ended and are tested one ray at a time.
+each ray's last ended and are tested one ray at a time. A block of as many
+rays among robust mirror spheres alone goes bounce by bounce through
+`wavefront.mirror_spheres`, every segment in vector loops; the few rays it
+flags are then traced here, one at a time.
 
 The scene comes packed (`pack`), both flattened (rows of views would cost
 reference counting in the inner loop): `geom` (M, 12) float64 holds each object's
@@ -45,6 +48,7 @@ import numpy as np
 from . import bvh as _bvh
 from . import kernels as k
 from . import lanes as _lanes
+from . import wavefront as _wavefront
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, framed_tuv, jit, ray_frame
 
 SPHERE, PLANE, TRIANGLE, MESH = 0, 1, 2, 3
@@ -195,7 +199,23 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         first, column = _lanes.watertight_first(o, d, i0, i1, geom, info)
     else:  # never read
         first, column = np.empty((0, 0)), np.empty(0, dtype=np.int64)
+    # A block among mirror spheres goes bounce by bounce, in vector loops (`wavefront`);
+    # the rays it flags are traced here after it.
+    spheres = 0
+    for j in range(len(info) // 3):
+        spheres += info[3 * j] == SPHERE and info[3 * j + 1] == k.S_ROBUST
+    wave = (COMPILED and 0 < lanes_max and not f32 and i1 - i0 >= LANES_MIN and spawn != OFFSET
+            and 0 < spheres == len(info) // 3
+            and _wavefront.mirrors(glass, stride, i0, i1, info))  # fmt: skip
+    if wave:
+        redo = _wavefront.mirror_spheres(i0, i1, o, d, geom, info, spawn, t_min, extent, delta_f,
+                                         max_bounces, keep_last, points, dirs, hits, events,
+                                         count, faces)  # fmt: skip
+    else:  # never read
+        redo = np.empty(0, dtype=np.bool_)
     for i in range(i0, i1):
+        if wave and not redo[i - i0]:
+            continue
         ox, oy, oz = float(o[i, 0]), float(o[i, 1]), float(o[i, 2])
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
         at_glass, ray, base = i * stride, int(ids[i]), i * width

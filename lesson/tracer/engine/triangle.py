@@ -142,10 +142,22 @@ if COMPILED:
 
         return types.int64(types.float64), codegen
 
+    @intrinsic
+    def _float(typingctx, bits):
+        """The float64 whose 64 bits are the integer `bits` (`_bits` undone)."""
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return types.float64(types.int64), codegen
+
 else:
 
     def _bits(x):
         return 0  # never called: `_exp` takes frexp's way in plain Python
+
+    def _float(bits):
+        return 0.0  # never called: `lanes._pow2` reads the table in plain Python
 
 
 @jit
