@@ -111,6 +111,46 @@ def test_a_ray_in_the_plane_of_a_box_face_keeps_the_box(backend):
                 assert paths.count[0] == 1, (axis, top, zero)
 
 
+def test_a_nodes_four_boxes_at_once_are_its_four_box_tests():
+    """`bvh._entries` (the four children's slab tests as vector operations) gives
+    `_child_entry`'s bits for each child: random boxes, empty slots (lo inf, hi
+    -inf), rays with a component 0 of either sign lying in a slab's plane (NaN
+    slabs), origins inside and outside, every reach."""
+    if not bvh.COMPILED:
+        pytest.skip("numba is not installed")
+    from numba import njit
+
+    @njit
+    def both(mesh_f, row, o, inv, reach):
+        near = 12 * int(inv[0] < 0), 4 + 12 * int(inv[1] < 0), 8 + 12 * int(inv[2] < 0)
+        args = (*near, o[0], o[1], o[2], inv[0], inv[1], inv[2], reach, bvh.WIDEN)
+        four = bvh._entries(mesh_f, row, *args)
+        each = [bvh._child_entry(mesh_f, row, c, *args) for c in range(4)]
+        return np.array(four), np.array(each)
+
+    rng = np.random.default_rng(11)
+    entered = 0
+    for trial in range(3000):
+        lo = rng.normal(size=(3, 4)) * 2
+        hi = lo + rng.exponential(size=(3, 4))
+        if trial % 5 == 0:
+            lo[:, trial % 4], hi[:, trial % 4] = np.inf, -np.inf  # an empty slot
+        row = 7  # (not at the start: the row's offset is read)
+        mesh_f = np.concatenate([rng.normal(size=row), lo.ravel(), hi.ravel()])
+        o = rng.normal(size=3) * 2
+        c = (trial + 1) % 4  # aimed near a child's box (never the empty slot)
+        d = (lo[:, c] + hi[:, c]) / 2 - o + rng.normal(size=3) * 0.2
+        if trial % 3 == 0:  # in a slab's plane: 0 * inf
+            axis = trial % 3
+            d[axis] = rng.choice([0.0, -0.0])
+            o[axis] = lo[axis, rng.integers(4)]
+        inv = np.array([bvh._recip(x) for x in d])
+        four, each = both(mesh_f, row, o, inv, rng.exponential() * 10)
+        assert np.array_equal(four.view(np.uint64), each.view(np.uint64)), trial
+        entered += int(np.isfinite(each).sum())
+    assert 1000 < entered < 11000  # boxes entered and missed, thousands of each
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_scalar_solve_matches_numpy_away_from_the_edges(dtype):
     # LU written out against LAPACK: the same decisions where rounding cannot

@@ -393,6 +393,21 @@ def open_lab(page, lab, path, timeout_s=45, cell=None, first=None):
     return panel
 
 
+def _kernel_id(config, timeout_s):
+    """The kernel id in Voila's page config (the locator of its script): the page
+    streams, and the script may be attached before its text has come (it once read
+    as blank, and json.loads failed the test)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        text = config.text_content()
+        try:
+            return json.loads(text)["kernelId"]
+        except (ValueError, KeyError):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"Voila's page config held no kernel id: {text!r}") from None
+            time.sleep(0.1)
+
+
 def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50, first=None):
     """Open `path` as a Voila app and wait for its panel; returns (Panel, stalls).
 
@@ -416,7 +431,7 @@ def open_voila(page, voila, path, kernels, stall_s=6, timeout_s=50, first=None):
         start = last_change = time.monotonic()
         config = page.locator("#jupyter-config-data")
         config.wait_for(state="attached", timeout=NAVIGATION_S * 1000)
-        kernels.append(json.loads(config.text_content())["kernelId"])
+        kernels.append(_kernel_id(config, NAVIGATION_S))
         last_text, stalled = None, None
         panel = Panel(page, page.locator("body"), first)
 

@@ -55,7 +55,9 @@ node takes its two children and opens the inner one of largest area until it
 has four. A step down then tests four boxes that do not wait on one another,
 where the binary tree tested two and went down twice as often.
 
-Traversal: the child whose box the ray enters first goes first, the others
+Traversal: a node's four children's boxes are tested at once, as vectors of
+four (`_entries`, written in LLVM's IR: neither of its vectorisers makes them
+of four scalar tests); the child whose box the ray enters first goes first, the others
 wait with their entry t (sorted by a network of five compare-and-swaps) and each
 is skipped if a hit nearer than that is found by then (nearer by more than the
 rounding of a box's t: a face hit at the same t, sharing a vertex or an edge
@@ -543,6 +545,66 @@ def _child_entry(mesh_f, row, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
     return INF
 
 
+if COMPILED:
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _entries(typingctx, mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
+                 widen):  # fmt: skip
+        """`_child_entry` of a node's four children at once: (ta, tb, tc, td), the same
+        operations on vectors of four (a node's row keeps each coordinate of its
+        children's boxes side by side), which LLVM's loop vectoriser does not make
+        of four scalar tests, nor its SLP vectoriser, off in numba by default."""
+        f64 = ir.DoubleType()
+        v4 = ir.VectorType(f64, 4)
+        lane = ir.IntType(32)
+
+        def codegen(context, builder, signature, args):
+            data = context.make_array(signature.args[0])(context, builder, args[0]).data
+            ints = [context.cast(builder, args[k], signature.args[k], types.int64)
+                    for k in (1, 2, 3, 4)]  # fmt: skip
+            floats = [context.cast(builder, args[k], signature.args[k], types.float64)
+                      for k in range(5, 13)]  # fmt: skip
+            row_, nears = ints[0], ints[1:]
+            origin, inverse, far_t, wide = floats[0:3], floats[3:6], floats[6], floats[7]
+
+            def splat(x):
+                v = builder.insert_element(ir.Constant(v4, None), x, ir.Constant(lane, 0))
+                return builder.shuffle_vector(v, v, ir.Constant(ir.VectorType(lane, 4), [0] * 4))
+
+            def load(column):  # the four children's values in this column of the row
+                at = builder.gep(data, [builder.add(row_, column)])
+                return builder.load(builder.bitcast(at, v4.as_pointer()), align=8)
+
+            t0, t1, w = splat(ir.Constant(f64, 0.0)), splat(far_t), splat(wide)
+            twelve = ir.Constant(ir.IntType(64), 12)
+            for near, o, inv in zip(nears, origin, inverse):
+                far = builder.select(builder.icmp_signed(">=", near, twelve),
+                                     builder.sub(near, twelve), builder.add(near, twelve))  # fmt: skip
+                so, si = splat(o), splat(inv)
+                tn = builder.fmul(builder.fsub(load(near), so), si)
+                tf = builder.fmul(builder.fmul(builder.fsub(load(far), so), si), w)
+                # Ordered comparisons: a NaN slab (the ray in its plane) leaves t0, t1 as they are.
+                t0 = builder.select(builder.fcmp_ordered(">", tn, t0), tn, t0)
+                t1 = builder.select(builder.fcmp_ordered("<", tf, t1), tf, t1)
+            entered = builder.fcmp_ordered("<=", t0, t1)
+            t = builder.select(entered, t0, splat(ir.Constant(f64, INF)))
+            four = [builder.extract_element(t, ir.Constant(lane, c)) for c in range(4)]
+            return context.make_tuple(builder, signature.return_type, four)
+
+        sig = types.UniTuple(types.float64, 4)(mesh_f, row, near_x, near_y, near_z, ox, oy, oz,
+                                               ix, iy, iz, t_far, widen)  # fmt: skip
+        return sig, codegen
+
+else:
+
+    def _entries(mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far, widen):
+        return tuple(_child_entry(mesh_f, row, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                                  t_far, widen) for c in range(4))  # fmt: skip
+
+
 @jit
 def _order(ta, sa, tb, sb):
     """The pairs (ta, sa) and (tb, sb), the one of smaller t first (one step of a
@@ -610,14 +672,8 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
             # child is nearer varies from node to node: branches on it mispredict);
             # the three others wait on the stack, written always and kept if entered.
             row, j = at_boxes + 24 * k, 8 * k
-            ta = _child_entry(mesh_f, row, 0, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
-                              reach, widen)  # fmt: skip
-            tb = _child_entry(mesh_f, row, 1, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
-                              reach, widen)  # fmt: skip
-            tc = _child_entry(mesh_f, row, 2, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
-                              reach, widen)  # fmt: skip
-            td = _child_entry(mesh_f, row, 3, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
-                              reach, widen)  # fmt: skip
+            ta, tb, tc, td = _entries(mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy,
+                                      iz, reach, widen)  # fmt: skip
             # What each child is, before its box test is known (loads that do not wait).
             sa = int(mesh_i[_U(j)]) if mesh_i[_U(j + 4)] == 0 else -2 - 4 * k
             sb = int(mesh_i[_U(j + 1)]) if mesh_i[_U(j + 5)] == 0 else -3 - 4 * k
