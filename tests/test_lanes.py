@@ -144,7 +144,7 @@ def test_the_tracer_with_lanes_gives_what_it_gives_one_block_of_one_ray_at_a_tim
 ):
     """The many-rays tracer reads the lanes for a block of 8 rays or more, and traces
     fewer than that one at a time. 4096 rays among watertight and Moller-Trumbore
-    triangles, spheres, a plane and a mesh: traced at once (blocks of 16), in slices
+    triangles, spheres, a plane and a mesh: traced at once (blocks of 64), in slices
     of 100 (blocks of one ray), and at once with the lanes off: every event's bits
     the same."""
     rng = np.random.default_rng(9)

@@ -86,7 +86,7 @@ def _redone(scene, o, d):
 @pytest.mark.parametrize("spawn", ["exclude", "t_min"])
 @pytest.mark.parametrize("scale", [1e-290, 1e-150, 1.0, 3e7, 1e150, 1e290])
 def test_the_wavefront_gives_the_one_ray_tracers_bits(spawn, scale, monkeypatch):
-    """4096 rays among random mirror spheres: traced at once (blocks of 16 through the
+    """4096 rays among random mirror spheres: traced at once (blocks of 64 through the
     wavefront), in slices of 100 (blocks of one ray, one at a time) and at once
     with the vector loops off: every event's bits the same. Far within 2**-500 the
     wavefront hands the rays to the scalar code, which gives them the same bits too."""

@@ -42,7 +42,6 @@ from . import kernels as k
 from . import lanes as _lanes
 from . import rays as _rays
 from .tracer import (
-    BLOCK,
     LANES_MIN,
     MESH,
     PLANE,
@@ -187,6 +186,11 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
         else:
             face[i0 + i] = -1
     return bad
+
+
+# Rays per call of first_range (its columns' length): exercise 4's first hits took
+# 74 ns a ray in blocks of 256 (`tracer.BLOCK`'s measure when both were 256).
+BLOCK = 256
 
 
 @jit

@@ -367,17 +367,19 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
 
 
 # Rays per call of trace_range in the parallel loop: enough that the call and the
-# lanes' arrays cost nothing per ray and the vector loops run long (exercise 4's 1e6
-# first hits: 80 ns a ray with 64, 74 with 256), few enough that the threads share
-# the rays evenly; for fewer rays, one block per 256 of them (the long paths traced
-# again are few, and each may take 100 bounces).
-BLOCK = 256
+# vector loops' arrays cost nothing per ray and the loops run long (exercise 4's 1e6
+# first hits: 80 ns a ray with 64, 74 with 256; exercise 6's 1e5 rays through the
+# wavefront, whose loops shorten as rays leave: about 12 % faster in blocks of 512
+# than of 256), few enough that the threads share the rays evenly; for fewer rays,
+# one block per 64 of them (the long paths traced again are few, and each may take
+# 100 bounces).
+BLOCK = 1024
 
 
 @jit
 def _block(n):
     """The rays per call of trace_range when tracing n rays."""
-    return max(1, min(BLOCK, n // 256))
+    return max(1, min(BLOCK, n // 64))
 
 
 @_parallel
