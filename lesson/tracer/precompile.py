@@ -3,11 +3,11 @@
 numba compiles each entry point of the engine the first time a process calls
 it, and keeps the machine code on disk (`cache=True`). So only the very first
 process after an install waits, at each entry point it reaches: on the course's
-machine 14-21 s at its first `Scene.trace`, most of that again at a first float32 ray,
-5-7 s at a first `trace_many` of each dtype and 13-16 s at a first `first_hits`,
-7 s at a mesh in the numpy backend and 5-8 s at a mesh of 4096 faces or more (about
-a minute and a half in all), where a
-later process loads all of them in under a second. `compile_all()` makes that
+machine 20-28 s at its first `Scene.trace`, most of that again at a first float32 ray,
+8-14 s at a first `trace_many` of each dtype and 13-16 s at a first `first_hits`,
+8 s at a mesh in the numpy backend and 5-8 s at a mesh of 4096 faces or more (about
+two minutes in all: 110 s with numba's cache empty, `NUMBA_CACHE_DIR=$(mktemp -d)
+python -m lesson compile`), where a later process loads all of them in 1-2 s. `compile_all()` makes that
 first process a command that an instructor runs once, after installing, as the
 user the notebooks will run as (numba's cache sits beside the package's sources, or in
 that user's cache folder where those cannot be written; NUMBA_CACHE_DIR
