@@ -28,7 +28,7 @@ def test_the_wavefront_shares_the_tracers_numbering():
 
 
 def _spheres(rng, k):
-    """k random spheres, some overlapping, one nested in another."""
+    """k random spheres in a box of side 6 (some may overlap), the last nested in the first."""
     centres = rng.uniform(-3, 3, (k, 3))
     radii = rng.uniform(0.3, 1.5, k)
     centres[-1] = centres[0] + 0.1 * radii[0]  # one nested in another
@@ -38,7 +38,8 @@ def _spheres(rng, k):
 
 def _rays(rng, n, centres, radii, scale):
     """n rays: a third aimed within a few ulps of a sphere's silhouette (grazing), a
-    third from inside a sphere, the rest from afar through the scene; the origins
+    third from about a sphere's centre (most inside it), the rest from afar through
+    the scene; the origins
     then times `scale` (the spheres' too), the directions of assorted lengths."""
     k = len(radii)
     which = rng.integers(0, k, n)
@@ -64,7 +65,8 @@ def _same(a, b):
     assert np.array_equal(a.count, b.count)
     for name in FIELDS:
         x, y = getattr(a, name), getattr(b, name)
-        assert np.all(np.isfinite(x)) if x.dtype.kind == "f" else True, name
+        if x.dtype.kind == "f":
+            assert np.all(np.isfinite(x)), name
         assert np.array_equal(x.view(np.uint8), y.view(np.uint8)), name
 
 
