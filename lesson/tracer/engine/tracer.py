@@ -187,10 +187,12 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
     _, _, _, _, at_normals, _, _, at_given = _bvh.layout(n_nodes, n_faces)
     # Triangles share the reciprocals of the ray's direction (for their boxes) and its
     # frame (`triangle.ray_frame`): worked out once a segment, if the scene has any.
-    triangles, watertight = False, 0
+    # (And the robust spheres, for the wavefront below.)
+    triangles, watertight, spheres = False, 0, 0
     for j in range(len(info) // 3):
         triangles = triangles or info[3 * j] == TRIANGLE
         watertight += info[3 * j] == TRIANGLE and info[3 * j + 1] == WATERTIGHT
+        spheres += info[3 * j] == SPHERE and info[3 * j + 1] == k.S_ROBUST
     # The first segment's watertight tests, all the block's rays at a triangle at once
     # (`lanes`): compiled float64 only, for enough rays to fill the vector units, and
     # for few enough triangles that testing each in full beats the boxes' culling.
@@ -201,9 +203,6 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         first, column = np.empty((0, 0)), np.empty(0, dtype=np.int64)
     # A block among mirror spheres goes bounce by bounce, in vector loops (`wavefront`);
     # the rays it flags are traced here after it.
-    spheres = 0
-    for j in range(len(info) // 3):
-        spheres += info[3 * j] == SPHERE and info[3 * j + 1] == k.S_ROBUST
     wave = (COMPILED and 0 < lanes_max and not f32 and i1 - i0 >= LANES_MIN and spawn != OFFSET
             and 0 < spheres == len(info) // 3
             and _wavefront.mirrors(glass, stride, i0, i1, info))  # fmt: skip
