@@ -450,6 +450,41 @@ def test_gather_is_the_boolean_index(dtype):
 
 
 @pytest.mark.parametrize("compiled", [True, False])
+def test_gather_reads_each_rays_rows_from_src(compiled, monkeypatch):
+    """Rows packed as `trace_rays` packs them: ray after ray within blocks, gaps between
+    blocks, and rays whose rows are read by none (kept 0, as for the rays traced
+    again): each ray's rows from src[i], copied in runs where they follow on."""
+    from lesson.tracer.engine import ragged
+
+    if compiled and not ragged.COMPILED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(ragged, "COMPILED", compiled)
+    rng = np.random.default_rng(5)
+    n, width, block = 3000, 5, 700  # (segments of 1024 rays cut across the blocks)
+    count = rng.integers(0, width + 1, n)
+    kept = np.where(rng.random(n) < 0.05, 0, count)  # some rays' rows skipped
+    src = np.empty(n, dtype=np.int64)
+    for b in range(0, n, block):
+        src[b : b + block] = b * width + np.cumsum(count[b : b + block]) - count[b : b + block]
+    rows = n * width
+    points, dirs = rng.standard_normal((2, rows, 3))
+    hits, faces = rng.integers(-1, 9, (2, rows))
+    events = rng.integers(0, 3, rows).astype(np.int8)
+    got = ragged.gather(points, dirs, hits, events, faces, kept, np.float64, src=src)
+    take = np.concatenate([np.arange(r, r + k) for r, k in zip(src, kept)])
+    for x, y in zip(got, (points[take], dirs[take], hits[take], events[take], faces[take])):
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    i = np.flatnonzero(kept)[-1]
+    for row in (rows - kept[i] + 1, -1):  # the ray's last row past the end; before the start
+        bad = src.copy()
+        bad[i] = row
+        with pytest.raises(ValueError, match="src"):
+            ragged.gather(points, dirs, hits, events, faces, kept, np.float64, src=bad)
+    with pytest.raises(ValueError, match="kept"):
+        ragged.gather(points, dirs, hits, events, faces, kept - 1, np.float64, src=src)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
 def test_gather_merges_two_passes_by_their_start_rows(compiled, monkeypatch):
     """As `_engine_chunk` merges the first pass and the rays traced again: each pass's
     rays gathered to their own rows of one answer (`start`), in ray order overall."""

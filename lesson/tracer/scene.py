@@ -760,35 +760,34 @@ class Scene:
             flat = _event_arrays(total, dtype, f"{len(o)} rays")
         for out, rays, w in passes:
             again = (out[4] == w) & (w < max_bounces)
-            gather(*out[:4], out[5], np.where(again, 0, out[4]), dtype, flat, start[rays])
+            kept = np.where(again, 0, out[4])
+            gather(*out[:4], out[5], kept, dtype, flat, start[rays], src=out[6])
         del passes
         if into is not None:
             return [None] * 4 + [count, None]  # (no view of into's rows kept)
         return [*flat[:4], count, flat[4]]
 
     def _engine_run(self, o, d, bounces, last, dtype, glass, ids, seed, scratch=None):
-        """The engine's padded output for rays o, d (float64 holding `dtype`; glass,
-        ids and seed as `_engine_chunk` checked them): [points (n, w, 3),
-        directions, hits (n, w), events, count (n,), faces (n, w)], w = 1 if last
-        else bounces; views of `scratch` (`_scratch_take`) if given and large
-        enough, else of new rows."""
+        """The engine's output for rays o, d (float64 holding `dtype`; glass, ids and
+        seed as `_engine_chunk` checked them): [points (n * w, 3), directions, hits
+        (n * w,), events, count (n,), faces (n * w,), src (n,)], w = 1 if last else
+        bounces, ray i's kept events (count[i], at most w) from row src[i] (packed
+        block by block: see `engine.ragged`); views of `scratch` (`_scratch_take`)
+        if given and large enough, else of new rows."""
         (tracer, geom, info, spawn, t_min, extent, delta_f, gamma,
          meshes) = self._engine_args(dtype)  # fmt: skip
         stride = glass.shape[1] if len(glass) > 1 else 0
         n, width = len(o), 1 if last else bounces
-        if scratch is None or n * width > len(scratch[0]):
+        if scratch is None or n * width > len(scratch[0]) or n > len(scratch[5]):
             scratch = _engine_rows(n * width, n)
-        points, dirs, hits, events, faces = (
-            x[: n * width].reshape(n, width, *x.shape[1:]) for x in scratch[:5]
-        )
-        count = scratch[5][:n]
+        points, dirs, hits, events, faces = (x[: n * width] for x in scratch[:5])
+        count, src = scratch[5][:n], scratch[6][:n]
         tracer.trace_rays(dtype == np.float32)(
             o, d, geom, info, glass.reshape(-1), stride, ids, seed, spawn, t_min, extent,
-            delta_f, gamma, bounces, last, points.reshape(-1, 3), dirs.reshape(-1, 3),
-            hits.reshape(-1), events.reshape(-1), count, *meshes, faces.reshape(-1),
-            tracer.LANES_MAX,
+            delta_f, gamma, bounces, last, points, dirs, hits, events, count, *meshes, faces,
+            tracer.LANES_MAX, src,
         )  # fmt: skip
-        return [points, dirs, hits, events, count, faces]
+        return [points, dirs, hits, events, count, faces, src]
 
     def _engine_first(self, o, d, n=None, unit=False):
         """`first_hits` of rays o, d by the compiled search (`engine.first`): checked
@@ -1076,9 +1075,9 @@ def _ragged(out, kept, dtype, into=None):
     the arrays)."""
     from .engine.ragged import gather
 
-    points, dirs, hits, events, count, faces = out
+    points, dirs, hits, events, count, faces, src = out
     tails = None if into is None else into.take(int(kept.sum()), len(kept))
-    flat = gather(points, dirs, hits, events, faces, kept, dtype, tails)
+    flat = gather(points, dirs, hits, events, faces, kept, dtype, tails, src=src)
     if into is not None:
         return [None] * 4 + [count.copy(), None]  # (no view of into's rows kept)
     return [*flat[:4], count.copy(), flat[4]]
@@ -1113,7 +1112,7 @@ class _Growing:
         return self.fields
 
 
-# The engine's padded output goes to scratch rows kept for reuse, chunk after chunk
+# The engine's output goes to scratch rows kept for reuse, chunk after chunk
 # and call after call: fresh memory costs a page fault per 4 KiB page first written
 # (2.3 us each measured on the course's machine: 35 ns per event slot of 73 bytes),
 # and the allocator hands large arrays back to the system when they are freed. A
@@ -1125,7 +1124,7 @@ SCRATCH_SETS = 2
 
 def _scratch_take():
     """A set of CHUNK_SLOTS rows for `Scene._engine_run`: points, directions (rows, 3)
-    float64, hits, events (int8), faces, count (rows,)."""
+    float64, hits, events (int8), faces, and each ray's count and first row (rows,)."""
     try:
         scratch = _SCRATCH.pop()
         if len(scratch[0]) >= CHUNK_SLOTS:
@@ -1136,9 +1135,11 @@ def _scratch_take():
 
 
 def _engine_rows(rows, rays):
-    """New event rows and counts for `Scene._engine_run` (as `_scratch_take` gives them)."""
+    """New event rows, counts and first rows for `Scene._engine_run` (as `_scratch_take`
+    gives them)."""
     what = f"{rays} rays with room for {rows // max(rays, 1)} events each"
-    return (*_event_arrays(rows, np.float64, what), np.empty(rays, dtype=int))
+    return (*_event_arrays(rows, np.float64, what), np.empty(rays, dtype=int),
+            np.empty(rays, dtype=np.int64))  # fmt: skip
 
 
 def _event_arrays(rows, dtype, what=None):

@@ -384,18 +384,78 @@ def _block(n):
 @_parallel
 def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count, mesh_f,
-                mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
+                mesh_i, n_nodes, n_faces, faces, lanes_max, src):  # fmt: skip
     """`trace_range` over every ray of o, d (N, 3), blocks of rays in parallel; the
-    arguments as there, the meshes' arrays packed (`pack`)."""
+    arguments as there, the meshes' arrays packed (`pack`). Ray i's kept events
+    (count[i], or at most 1 with keep_last) go to rows src[i] onwards of the
+    outputs (N * width rows), packed within each block (see `_trace_block`)."""
     # f32 a constant of the compiled code: float64's is free of float32's roundings.
     literally(f32)
     n = len(o)
     block = _block(n)
     for b in prange((n + block - 1) // block):
-        trace_range(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
-                    seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
-                    points, dirs, hits, events, count, mesh_f, mesh_i, n_nodes, n_faces,
-                    faces, lanes_max)  # fmt: skip
+        _trace_block(b * block, min(n, (b + 1) * block), o, d, geom, info, glass, stride, ids,
+                     seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32,
+                     points, dirs, hits, events, count, mesh_f, mesh_i, n_nodes, n_faces,
+                     faces, lanes_max, src)  # fmt: skip
+
+
+@jit
+def _trace_block(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent,
+                 delta_f, gamma, max_bounces, keep_last, f32, points, dirs, hits, events, count,
+                 mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max, src):  # fmt: skip
+    """Rays i0 to i1 - 1 traced into rows of their own (width a ray: 0.5 MB for 1024
+    rays of exercise 6's first pass, 8 events each, which stay in the core's cache),
+    then their kept events copied one after another to rows i0 * width onwards of
+    the outputs, ray i's from src[i]. Traced straight into the outputs (N * width
+    rows, 19 MB a chunk), the rows of padding went out to memory and came back
+    for the gather into the answer (`ragged.gather`), which then took a quarter
+    as long as the tracing; the packed rows are gathered in runs, 2-3 times faster."""
+    n, width = i1 - i0, 1 if keep_last else max_bounces
+    rows = n * width
+    p, v = np.empty((rows, 3)), np.empty((rows, 3))
+    h, e, f = np.empty(rows, np.int64), np.empty(rows, np.int8), np.empty(rows, np.int64)
+    c = np.empty(n, np.int64)
+    # The block's rays as rays 0 to n - 1 (views: C-contiguous, as the whole arrays,
+    # so that trace_range is compiled once for both).
+    trace_range(0, n, o[i0:i1], d[i0:i1], geom, info, glass[i0 * stride :], stride, ids[i0:i1],
+                seed, spawn, t_min, extent, delta_f, gamma, max_bounces, keep_last, f32, p, v, h,
+                e, c, mesh_f, mesh_i, n_nodes, n_faces, f, lanes_max)  # fmt: skip
+    at = i0 * width
+    for i in range(n):
+        kept = min(c[i], width)
+        count[i0 + i], src[i0 + i] = c[i], at
+        copy_rows(points, dirs, hits, events, faces, at, p, v, h, e, f, i * width, kept)
+        at += kept
+
+
+@_bvh.jit_inline
+def copy_rows(points, dirs, hits, events, faces, at, p, v, h, e, f, r, rows):
+    """Rows r to r + rows - 1 of the event arrays p, v, h, e, f to rows `at` onwards of
+    points, dirs, hits, events, faces (the points and directions (rows, 3)): row by
+    row, for the few rows of a ray."""
+    for x in range(rows):
+        for c in range(3):
+            points[at + x, c], dirs[at + x, c] = p[r + x, c], v[r + x, c]
+        hits[at + x], events[at + x], faces[at + x] = h[r + x], e[r + x], f[r + x]
+
+
+@_bvh.jit_inline
+def copy_run(points, dirs, hits, events, faces, at, p, v, h, e, f, r, rows):
+    """`copy_rows` in vector loops, for many rows (each loop's set-up costs more than a
+    ray's few rows), the points and directions flat (3 per row). The indices made
+    unsigned: a signed one is checked for wrapping round from the end at every
+    element, and the loop is not vectorised."""
+    for x in range(3 * rows):
+        points[np.uint64(3 * at + x)] = p[np.uint64(3 * r + x)]
+    for x in range(3 * rows):
+        dirs[np.uint64(3 * at + x)] = v[np.uint64(3 * r + x)]
+    for x in range(rows):
+        hits[np.uint64(at + x)] = h[np.uint64(r + x)]
+    for x in range(rows):
+        events[np.uint64(at + x)] = e[np.uint64(r + x)]
+    for x in range(rows):
+        faces[np.uint64(at + x)] = f[np.uint64(r + x)]
 
 
 # The entry points, one per dtype: f32 fixed inside compiled code (asked for
@@ -403,19 +463,19 @@ def _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent
 @jit
 def _trace_rays64(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                   gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
-                  mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
+                  mesh_i, n_nodes, n_faces, faces, lanes_max, src):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, False, points, dirs, hits, events, count,
-                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max)  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max, src)  # fmt: skip
 
 
 @jit
 def _trace_rays32(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                   gamma, max_bounces, keep_last, points, dirs, hits, events, count, mesh_f,
-                  mesh_i, n_nodes, n_faces, faces, lanes_max):  # fmt: skip
+                  mesh_i, n_nodes, n_faces, faces, lanes_max, src):  # fmt: skip
     _trace_rays(o, d, geom, info, glass, stride, ids, seed, spawn, t_min, extent, delta_f,
                 gamma, max_bounces, keep_last, True, points, dirs, hits, events, count,
-                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max)  # fmt: skip
+                mesh_f, mesh_i, n_nodes, n_faces, faces, lanes_max, src)  # fmt: skip
 
 
 @jit
