@@ -28,9 +28,10 @@ wavefront, and `trace_range` traces it again from its start, one ray at a time.
 The tracer uses it for blocks of `tracer.LANES_MIN` rays or more in a scene
 of robust spheres only, every one a mirror for every ray of the block, under
 the "exclude" or "t_min" spawn rule. Exercise 6's 1e5 rays, every bounce, one
-thread: `trace_many` 2.3-2.4 Mrays/s one ray at a time, 3.5-3.7 through here
-(`benchmarks/peers.py`, its "exercise 6" row, against Mitsuba). Glass, the other
-methods, float32 and the "offset" rule stay with the one-ray tracer.
+thread: `trace_many` twice as fast through here as one ray at a time (1.56 and
+3.17 Mrays/s, medians of 20 interleaved calls in one run, `tracer.LANES_MAX` 0
+and 20; `benchmarks/peers.py`'s "exercise 6" row sets it against Mitsuba). Glass,
+the other methods, float32 and the "offset" rule stay with the one-ray tracer.
 
 >>> o, d = np.tile([0.0, 0.0, 3.0], (8, 1)), np.tile([0.0, 0.0, -1.0], (8, 1))
 >>> geom, info = np.array([0.0, 0, 0, 1] + [0.0] * 8), np.array([SPHERE, 2, 0])  # robust
