@@ -1069,8 +1069,8 @@ class Scene:
 
 
 def _ragged(out, kept, dtype, into=None):
-    """The first kept[i] events of each ray of the engine's padded `out` (scratch: none
-    of it is returned), flat, in `dtype` (`engine.ragged.gather`), and a copy of its
+    """The first kept[i] events of each ray of the engine's `out` (`_engine_run`'s,
+    scratch: none of it is returned), flat, in `dtype` (`engine.ragged.gather`), and a copy of its
     count. With `into` (a `_Growing` answer), appended to it instead (and None for
     the arrays)."""
     from .engine.ragged import gather

@@ -40,8 +40,9 @@ def _gather(points, dirs, hits, events, faces, kept, src, start, flat_points, fl
             flat_hits, flat_events, flat_faces):  # fmt: skip
     """Rows src[i] to src[i] + kept[i] - 1 of each ray i of the (R, ...) arrays to
     the flat ones from row start[i]: segments of rays in parallel, each to its own
-    rows. Rays whose rows follow on in both are copied as one run (`tracer.copy_rows`):
-    a block's rays as `trace_rays` packs them, but for those traced again."""
+    rows. Rays whose rows follow on in both are copied as one run (`tracer.copy_run`,
+    vector loops): a block's rays as `trace_rays` packs them, but for those traced
+    again; a few rows are copied row by row (`tracer.copy_rows`)."""
     n = len(kept)
     p_out, v_out, p_in, v_in = (flat_points.reshape(-1), flat_dirs.reshape(-1), points.reshape(-1),
                                 dirs.reshape(-1))  # fmt: skip
