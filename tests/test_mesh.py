@@ -111,22 +111,24 @@ def test_a_ray_in_the_plane_of_a_box_face_keeps_the_box(backend):
                 assert paths.count[0] == 1, (axis, top, zero)
 
 
-def test_a_nodes_four_boxes_at_once_are_its_four_box_tests():
-    """`bvh._entries` (the four children's slab tests as vector operations) gives
-    `_child_entry`'s bits for each child: random boxes, empty slots (lo inf, hi
-    -inf), rays with a component 0 of either sign lying in a slab's plane (NaN
-    slabs), origins inside and outside, every reach."""
+def test_a_nodes_four_boxes_at_once_are_its_four_box_tests_sorted():
+    """`bvh._children` (the four children's slab tests as vector operations, sorted as
+    integers) gives `_child_entry`'s t for each child, rounded down by at most three
+    ulps, nearest first (ties by slot),
+    each with its code: random boxes, empty slots (lo inf, hi -inf), equal boxes, rays
+    with a component 0 of either sign lying in a slab's plane (NaN slabs), origins
+    inside and outside, every reach."""
     if not bvh.COMPILED:
         pytest.skip("numba is not installed")
     from numba import njit
 
     @njit
-    def both(mesh_f, row, o, inv, reach):
+    def both(mesh_f, mesh_i, k, at_boxes, o, inv, reach):
         near = 12 * int(inv[0] < 0), 4 + 12 * int(inv[1] < 0), 8 + 12 * int(inv[2] < 0)
         args = (*near, o[0], o[1], o[2], inv[0], inv[1], inv[2], reach, bvh.WIDEN)
-        four = bvh._entries(mesh_f, row, *args)
-        each = [bvh._child_entry(mesh_f, row, c, *args) for c in range(4)]
-        return np.array(four), np.array(each)
+        four = bvh._children(mesh_f, mesh_i, k, at_boxes, *args)
+        each = [bvh._child_entry(mesh_f, at_boxes + 24 * k, c, *args) for c in range(4)]
+        return np.array(four[1::2]), np.array(four[0::2]), np.array(each)
 
     rng = np.random.default_rng(11)
     entered = 0
@@ -135,8 +137,15 @@ def test_a_nodes_four_boxes_at_once_are_its_four_box_tests():
         hi = lo + rng.exponential(size=(3, 4))
         if trial % 5 == 0:
             lo[:, trial % 4], hi[:, trial % 4] = np.inf, -np.inf  # an empty slot
-        row = 7  # (not at the start: the row's offset is read)
-        mesh_f = np.concatenate([rng.normal(size=row), lo.ravel(), hi.ravel()])
+        if trial % 7 == 0:  # two children's boxes alike: equal t, the lower slot first
+            lo[:, 3], hi[:, 3] = lo[:, 1], hi[:, 1]
+        k, at_boxes = int(rng.integers(3)), 7  # (not at the start: the offsets are read)
+        rows = rng.normal(size=(3, 24))
+        rows[k] = np.concatenate([lo.ravel(), hi.ravel()])
+        mesh_f = np.concatenate([rng.normal(size=at_boxes), rows.ravel()])
+        info = rng.integers(0, 50, size=(3, 8))
+        info[:, 4:] *= rng.integers(0, 2, size=(3, 4))  # count 0: an inner node
+        mesh_i = info.ravel().astype(np.int64)
         o = rng.normal(size=3) * 2
         c = (trial + 1) % 4  # aimed near a child's box (never the empty slot)
         d = (lo[:, c] + hi[:, c]) / 2 - o + rng.normal(size=3) * 0.2
@@ -145,9 +154,17 @@ def test_a_nodes_four_boxes_at_once_are_its_four_box_tests():
             d[axis] = rng.choice([0.0, -0.0])
             o[axis] = lo[axis, rng.integers(4)]
         inv = np.array([bvh._recip(x) for x in d])
-        four, each = both(mesh_f, row, o, inv, rng.exponential() * 10)
-        assert np.array_equal(four.view(np.uint64), each.view(np.uint64)), trial
-        entered += int(np.isfinite(each).sum())
+        t, codes, each = both(mesh_f, mesh_i, k, at_boxes, o, inv, rng.exponential() * 10)
+        keys = each.view(np.int64) & ~3  # t's bits, the two lowest cleared (t >= 0)
+        order = sorted(range(4), key=lambda c: (keys[c], c))
+        assert [each[c] == np.inf for c in order] == list(t == np.inf), trial
+        near = np.isfinite(t)
+        bits, exact = t.view(np.int64), each[order].view(np.int64)
+        assert np.all(bits[near] <= exact[near]) and np.all(exact[near] - bits[near] <= 3), trial
+        assert np.all(t[:-1] <= t[1:]), trial
+        want = [info[k, c] if info[k, 4 + c] == 0 else -2 - 4 * k - c for c in order]
+        assert list(codes[near]) == list(np.array(want)[near]), trial
+        entered += int(near.sum())
     assert 1000 < entered < 11000  # boxes entered and missed, thousands of each
 
 

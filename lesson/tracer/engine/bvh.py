@@ -56,10 +56,12 @@ has four. A step down then tests four boxes that do not wait on one another,
 where the binary tree tested two and went down twice as often.
 
 Traversal: a node's four children's boxes are tested at once, as vectors of
-four (`_entries`, written in LLVM's IR: neither of its vectorisers makes them
-of four scalar tests); the child whose box the ray enters first goes first, the others
-wait with their entry t (sorted by a network of five compare-and-swaps) and each
-is skipped if a hit nearer than that is found by then (nearer by more than the
+four (`_children`, written in LLVM's IR: neither of its vectorisers makes them
+of four scalar tests), and sorted by their entry t in the same vectors (as
+integers: the scalar compare-and-swaps were compiled to branches, which
+mispredict; soups of 1024 faces searched 16 % faster, of 128 7 %). The child
+whose box the ray enters first goes first, the others wait with their entry t
+and each is skipped if a hit nearer than that is found by then (nearer by more than the
 rounding of a box's t: a face hit at the same t, sharing a vertex or an edge
 with the best one, is still tested, so that ties go to the lower face as in
 brute force); the order of the visits changes the work, never the answer. A
@@ -551,71 +553,114 @@ if COMPILED:
     from numba.extending import intrinsic
 
     @intrinsic
-    def _entries(typingctx, mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
-                 widen):  # fmt: skip
-        """`_child_entry` of a node's four children at once: (ta, tb, tc, td), the same
-        operations on vectors of four (a node's row keeps each coordinate of its
-        children's boxes side by side), which LLVM's loop vectoriser does not make
-        of four scalar tests, nor its SLP vectoriser, off in numba by default."""
-        f64 = ir.DoubleType()
-        v4 = ir.VectorType(f64, 4)
+    def _children(typingctx, mesh_f, mesh_i, k, at_boxes, near_x, near_y, near_z, ox, oy, oz,
+                  ix, iy, iz, t_far, widen):  # fmt: skip
+        """Node k's four children, nearest first: (sa, ta, sb, tb, sc, tc, sd, td), each
+        child's code s (its node's number for an inner node, -2 - (4 k + c) for the leaf
+        in slot c) and the t at which the ray enters its box (inf: missed).
+
+        The entry t are `_child_entry`'s, the same operations on vectors of four (a
+        node's row of child_boxes keeps each coordinate of its children's boxes side by
+        side), which LLVM's loop vectoriser does not make of four scalar tests, nor its
+        SLP vectoriser, off in numba by default. The codes are read from nodes_info
+        beside them. Then the four are sorted as integers, in vectors: a t >= 0 compares
+        as its bits do, so the key (bits with the two lowest cleared) | c orders the
+        children by t, ties by slot, through a network of three min-max steps, and the
+        codes follow their keys. (Compared as scalars, the pairs were compiled to
+        branches, which a node's random order mispredicts.) Each t returned is its
+        key's, rounded down by at most three ulps: a child put off is never pruned
+        that a hit nearer than its box has not ruled out."""
+        f64, i64 = ir.DoubleType(), ir.IntType(64)
+        v4, k4 = ir.VectorType(f64, 4), ir.VectorType(i64, 4)
         lane = ir.IntType(32)
 
         def codegen(context, builder, signature, args):
-            data = context.make_array(signature.args[0])(context, builder, args[0]).data
-            ints = [context.cast(builder, args[k], signature.args[k], types.int64)
-                    for k in (1, 2, 3, 4)]  # fmt: skip
-            floats = [context.cast(builder, args[k], signature.args[k], types.float64)
-                      for k in range(5, 13)]  # fmt: skip
-            row_, nears = ints[0], ints[1:]
+            floats_ = context.make_array(signature.args[0])(context, builder, args[0]).data
+            ints_ = context.make_array(signature.args[1])(context, builder, args[1]).data
+            ints = [context.cast(builder, args[i], signature.args[i], types.int64)
+                    for i in range(2, 7)]  # fmt: skip
+            floats = [context.cast(builder, args[i], signature.args[i], types.float64)
+                      for i in range(7, 15)]  # fmt: skip
+            k_, at_boxes_, nears = ints[0], ints[1], ints[2:]
             origin, inverse, far_t, wide = floats[0:3], floats[3:6], floats[6], floats[7]
+            row = builder.add(at_boxes_, builder.mul(k_, ir.Constant(i64, 24)))
+            info = builder.mul(k_, ir.Constant(i64, 8))
 
             def splat(x):
-                v = builder.insert_element(ir.Constant(v4, None), x, ir.Constant(lane, 0))
+                v = ir.Constant(ir.VectorType(x.type, 4), None)
+                v = builder.insert_element(v, x, ir.Constant(lane, 0))
                 return builder.shuffle_vector(v, v, ir.Constant(ir.VectorType(lane, 4), [0] * 4))
 
-            def load(column):  # the four children's values in this column of the row
-                at = builder.gep(data, [builder.add(row_, column)])
-                return builder.load(builder.bitcast(at, v4.as_pointer()), align=8)
+            def load(data, at, vector):  # four values side by side from data[at]
+                return builder.load(builder.bitcast(builder.gep(data, [at]), vector.as_pointer()),
+                                    align=8)  # fmt: skip
+
+            # What each child is, read while its box is tested (loads that do not wait).
+            refs = load(ints_, info, k4)
+            counts = load(ints_, builder.add(info, ir.Constant(i64, 4)), k4)
+            leaf = builder.sub(ir.Constant(k4, [-2, -3, -4, -5]),
+                               builder.mul(splat(k_), ir.Constant(k4, [4] * 4)))  # fmt: skip
+            codes = builder.select(builder.icmp_signed("==", counts, ir.Constant(k4, [0] * 4)),
+                                   refs, leaf)  # fmt: skip
 
             t0, t1, w = splat(ir.Constant(f64, 0.0)), splat(far_t), splat(wide)
-            twelve = ir.Constant(ir.IntType(64), 12)
+            twelve = ir.Constant(i64, 12)
             for near, o, inv in zip(nears, origin, inverse):
                 far = builder.select(builder.icmp_signed(">=", near, twelve),
                                      builder.sub(near, twelve), builder.add(near, twelve))  # fmt: skip
                 so, si = splat(o), splat(inv)
-                tn = builder.fmul(builder.fsub(load(near), so), si)
-                tf = builder.fmul(builder.fmul(builder.fsub(load(far), so), si), w)
+                tn = builder.fmul(builder.fsub(load(floats_, builder.add(row, near), v4), so), si)
+                tf = builder.fmul(builder.fsub(load(floats_, builder.add(row, far), v4), so), si)
+                tf = builder.fmul(tf, w)
                 # Ordered comparisons: a NaN slab (the ray in its plane) leaves t0, t1 as they are.
                 t0 = builder.select(builder.fcmp_ordered(">", tn, t0), tn, t0)
                 t1 = builder.select(builder.fcmp_ordered("<", tf, t1), tf, t1)
             entered = builder.fcmp_ordered("<=", t0, t1)
-            t = builder.select(entered, t0, splat(ir.Constant(f64, INF)))
-            four = [builder.extract_element(t, ir.Constant(lane, c)) for c in range(4)]
-            return context.make_tuple(builder, signature.return_type, four)
+            t = builder.select(entered, t0, splat(ir.Constant(f64, INF)))  # +0 <= t <= inf
+            low = ir.Constant(k4, [3] * 4)
+            keys = builder.or_(builder.and_(builder.bitcast(t, k4), builder.not_(low)),
+                               ir.Constant(k4, [0, 1, 2, 3]))  # fmt: skip
 
-        sig = types.UniTuple(types.float64, 4)(mesh_f, row, near_x, near_y, near_z, ox, oy, oz,
-                                               ix, iy, iz, t_far, widen)  # fmt: skip
+            def step(keys, codes, partner, pick):  # the lanes paired by `partner` compared,
+                # each keeping the min or the max of its pair as `pick` says (4 + lane: the
+                # max); the codes follow their keys
+                def shuffle(x, y, order):
+                    return builder.shuffle_vector(x, y, ir.Constant(ir.VectorType(lane, 4), order))
+
+                mates = [shuffle(v, v, partner) for v in (keys, codes)]
+                less = builder.icmp_signed("<", keys, mates[0])
+                return [shuffle(builder.select(less, v, m), builder.select(less, m, v), pick)
+                        for v, m in zip((keys, codes), mates)]  # fmt: skip
+
+            keys, codes = step(keys, codes, [1, 0, 3, 2], [0, 5, 2, 7])  # (0 1) (2 3)
+            keys, codes = step(keys, codes, [2, 3, 0, 1], [0, 1, 6, 7])  # (0 2) (1 3)
+            keys, codes = step(keys, codes, [0, 2, 1, 3], [0, 1, 6, 3])  # (1 2)
+            ts = builder.bitcast(builder.and_(keys, builder.not_(low)), v4)
+            out = []
+            for c in range(4):
+                out += [builder.extract_element(codes, ir.Constant(lane, c)),
+                        builder.extract_element(ts, ir.Constant(lane, c))]  # fmt: skip
+            return context.make_tuple(builder, signature.return_type, out)
+
+        sig = types.Tuple([types.int64, types.float64] * 4)(mesh_f, mesh_i, k, at_boxes, near_x,
+                                                             near_y, near_z, ox, oy, oz, ix, iy,
+                                                             iz, t_far, widen)  # fmt: skip
         return sig, codegen
 
 else:
 
-    def _entries(mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far, widen):
-        return tuple(_child_entry(mesh_f, row, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
-                                  t_far, widen) for c in range(4))  # fmt: skip
-
-
-@jit
-def _order(ta, sa, tb, sb):
-    """The pairs (ta, sa) and (tb, sb), the one of smaller t first (one step of a
-    sorting network; selects, not branches, when compiled)."""
-    first = tb < ta
-    return (
-        (tb if first else ta),
-        (sb if first else sa),
-        (ta if first else tb),
-        (sa if first else sb),
-    )
+    def _children(mesh_f, mesh_i, k, at_boxes, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz,
+                  t_far, widen):  # fmt: skip
+        # The exact t, sorted with the slot as tiebreak: plain Python has no cheap bits
+        # of a float, and the order of the visits never changes the answer.
+        row = at_boxes + 24 * k
+        t = [_child_entry(mesh_f, row, c, near_x, near_y, near_z, ox, oy, oz, ix, iy, iz, t_far,
+                          widen) for c in range(4)]  # fmt: skip
+        out = []
+        for c in sorted(range(4), key=lambda c: (t[c], c)):
+            leaf = mesh_i[8 * k + 4 + c] != 0
+            out += [-2 - 4 * k - c if leaf else int(mesh_i[8 * k + c]), t[c]]
+        return tuple(out)
 
 
 @jit
@@ -659,43 +704,32 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
     reach = t_best * widen
     if _box(mesh_f, 3 * root, at_hi + 3 * root, ox, oy, oz, ix, iy, iz, reach, widen) == INF:
         return INF, -1
-    # Where to go next: go >= 0 the node to open, go <= -2 the leaf of slot -2 - go
-    # (4 k + c: node k's child c), -1 the stack's next.
-    k, go = root, root
     # The columns of child_boxes where the ray enters each slab (`_slab`'s swap by the
     # sign of 1 / d, once a ray rather than at every box).
     near_x, near_y, near_z = 12 * int(ix < 0), 4 + 12 * int(iy < 0), 8 + 12 * int(iz < 0)
+    # Where to go next: go >= 0 the node to open, go <= -2 the leaf of slot -2 - go
+    # (4 k + c: node k's child c), -1 the stack's next.
+    go = root
     while True:
         if go >= 0:
+            # Node go: its four children nearest first (`_children`); the three others
+            # wait on the stack, written always and kept if entered.
             k = go
-            # The four children's entry t, nearest first by a sorting network (which
-            # child is nearer varies from node to node: branches on it mispredict);
-            # the three others wait on the stack, written always and kept if entered.
-            row, j = at_boxes + 24 * k, 8 * k
-            ta, tb, tc, td = _entries(mesh_f, row, near_x, near_y, near_z, ox, oy, oz, ix, iy,
-                                      iz, reach, widen)  # fmt: skip
-            # What each child is, before its box test is known (loads that do not wait).
-            sa = int(mesh_i[_U(j)]) if mesh_i[_U(j + 4)] == 0 else -2 - 4 * k
-            sb = int(mesh_i[_U(j + 1)]) if mesh_i[_U(j + 5)] == 0 else -3 - 4 * k
-            sc = int(mesh_i[_U(j + 2)]) if mesh_i[_U(j + 6)] == 0 else -4 - 4 * k
-            sd = int(mesh_i[_U(j + 3)]) if mesh_i[_U(j + 7)] == 0 else -5 - 4 * k
-            ta, sa, tb, sb = _order(ta, sa, tb, sb)
-            tc, sc, td, sd = _order(tc, sc, td, sd)
-            ta, sa, tc, sc = _order(ta, sa, tc, sc)
-            tb, sb, td, sd = _order(tb, sb, td, sd)
-            tb, sb, tc, sc = _order(tb, sb, tc, sc)
-            stack[2 * top], stack[2 * top + 1] = sd, td
+            sa, ta, sb, tb, sc, tc, sd, td = _children(mesh_f, mesh_i, k, at_boxes, near_x,
+                                                       near_y, near_z, ox, oy, oz, ix, iy, iz,
+                                                       reach, widen)  # fmt: skip
+            stack[_U(2 * top)], stack[_U(2 * top + 1)] = sd, td
             top += int(td != INF)
-            stack[2 * top], stack[2 * top + 1] = sc, tc
+            stack[_U(2 * top)], stack[_U(2 * top + 1)] = sc, tc
             top += int(tc != INF)
-            stack[2 * top], stack[2 * top + 1] = sb, tb
+            stack[_U(2 * top)], stack[_U(2 * top + 1)] = sb, tb
             top += int(tb != INF)
             go = sa if ta != INF else -1
             if go >= 0:  # an inner node: open it
                 continue
         if go <= -2:  # a leaf: its triangles
-            node, c = (-2 - go) >> 2, (-2 - go) & 3
-            a, count = int(mesh_i[_U(8 * node + c)]), int(mesh_i[_U(8 * node + 4 + c)])
+            j = 8 * ((-2 - go) >> 2) + ((-2 - go) & 3)
+            a, count = int(mesh_i[_U(j)]), int(mesh_i[_U(j + 4)])
             if not framed:
                 ev, vx, vy, vz, kz, swap, sx, sy, sz = ray_frame(dx, dy, dz, f32)
                 framed = True
@@ -732,8 +766,8 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
         go = -1
         while top > 0:
             top -= 1
-            if stack[2 * top + 1] <= reach:
-                go = int(stack[2 * top])
+            if stack[_U(2 * top + 1)] <= reach:
+                go = int(stack[_U(2 * top)])
                 break
         if go == -1:
             break
