@@ -494,6 +494,40 @@ def test_no_seam_leaks_on_a_closed_mesh(shape, dtype):
         assert np.all(fb >= 0)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("far", [3.0, 100.0, 1e4])
+def test_a_ray_from_far_away_leaves_the_face_it_hit(backend, far):
+    """p1 = o + t d rounds in units of |o| as well as of |p1|: from far away (the
+    camera 100 or 1e4 sizes off) a ray must still leave the face it hit and, at an
+    edge, its neighbour. A closed convex mirror reflects each ray once; a glass one
+    takes each ray aimed near an edge in and lets it out on the far side (the delta
+    of "exclude" once ignored |o|: a fifth of such rays met a face again at t ~ 1e-14
+    and were trapped inside). trace_tree steps as the numpy tracer."""
+    if backend == "numba" and not bvh.COMPILED:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(int(far))
+    u = rng.standard_normal((500, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    aim = rng.uniform(-0.6, 0.6, (500, 3))
+    ball = lesson.faceted_sphere([0.2, -0.1, 0.3], 1, subdivisions=1)
+    count = lesson.Scene([ball], backend=backend).trace_many(aim + far * u, -u, 10).count
+    assert count.max() == 1 and count.sum() > 200, (count.max(), count.sum())
+    glass = lesson.faceted_sphere([0, 0, 0], 1, subdivisions=1, glass=1.5)
+    q, e = glass.vertices, glass.edges()
+    edge = (q[e[:, 0]] + q[e[:, 1]]) / 2  # each edge's midpoint, from outside and aslant
+    n = edge / np.linalg.norm(edge, axis=1)[:, None]
+    side = np.cross(n, [0.3, 0.5, 0.8])
+    d = -(n + 0.3 * side / np.linalg.norm(side, axis=1)[:, None])
+    paths = lesson.Scene([glass], backend=backend).trace_many(edge - far * d, d, 20)
+    for i in range(len(edge)):
+        path = paths.path(i)
+        assert path.events[0] == "refract" and "refract" in path.events[1:], (i, path.events)
+        gap = np.linalg.norm(path.points[1] - path.points[0])  # in, then out
+        assert gap > 1e-3, (i, gap)
+    tree = lesson.Scene([ball]).trace_tree(aim[0] + far * u[0], -u[0], max_depth=10)
+    assert len(tree) <= 2
+
+
 def test_catalogue_seams_as_meshes():
     for seam in catalogue.SEAMS:
         tri = seam.triangles
@@ -603,6 +637,26 @@ def test_scene_file_with_an_obj(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": "sub/t.obj"})))
     scene, p0, v0, _ = load_scene(str(tmp_path / "s.json"))
     assert scene.trace(p0, v0).points.tolist() == [[0.2, 0.2, 0.0]]
+
+
+@pytest.mark.parametrize("ext", ["obj", "stl", "off"])
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-16", "utf-16-be", "utf-32"])  # (marked)
+def test_a_mesh_file_with_a_byte_order_mark_keeps_its_first_vertex(tmp_path, ext, encoding):
+    """Notepad marks UTF-8 files, PowerShell writes UTF-16: the mark is not part of
+    the first line (trimesh alone dropped the first vertex, and every face then
+    pointed at the wrong ones, without a word)."""
+    pytest.importorskip("trimesh")
+    text = {
+        "obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nf 1 2 3\n",
+        "stl": "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+        "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n",
+        "off": "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n5 5 5\n3 0 1 2\n",
+    }[ext]
+    mark = b"\xfe\xff" if encoding == "utf-16-be" else b""  # (utf-16-be writes none)
+    (tmp_path / f"t.{ext}").write_bytes(mark + text.encode(encoding))
+    (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": f"t.{ext}"})))
+    mesh = load_scene(str(tmp_path / "s.json"))[0].objects[0]
+    assert mesh.vertices[mesh.faces[0]].tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
 
 
 @pytest.mark.parametrize(

@@ -45,7 +45,9 @@ surface. A new ray from it may then "hit" the surface it just left at t ~ 1e-16
     surfaces through the same point (a neighbour sharing an edge, the other
     mirror of a corner) are seen from the new origin p1 - delta v0, backed up
     along the incoming ray by a few units in the last place of the scene's
-    coordinates, so that it lies on the side of them the light came from.
+    coordinates (or of the segment's origin o where that lies farther out:
+    p1 = o + t v0 rounds in units of |o| too), so that it lies on the side of
+    them the light came from.
     Where it fails: two different surfaces closer together than delta
     (~4e-15 of the scene's size), and non-convex curved surfaces (none here).
 "offset" moves the new origin off the surface along the normal, by a bound on
@@ -76,7 +78,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import _validate, refraction
-from .._vec import dot
+from .._vec import dot, max_abs
 from ..material import DEFAULT_WAVELENGTH
 from ..numbers import fmt
 from ..reflection import reflect_unit
@@ -116,8 +118,9 @@ MEMINFO = "/proc/meminfo"  # where Linux tells the memory available
 # `trace` keeps spare output rows for one ray up to this many bounces (a few kB).
 SPARE_ROWS = 256
 FLOAT64 = np.dtype(np.float64)
-# delta = SPAWN_ULPS * eps * (size of the scene): more rounding units of the
-# largest coordinate than the error of any p1 or plane distance. Measured
+# delta = SPAWN_ULPS * eps * (size of the scene, or |o| for a ray from farther out):
+# more rounding units of the largest coordinate than the error of any p1 or plane
+# distance. Measured
 # (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
 # return every one. A bounce from one surface to another moves the path
 # sideways by up to delta, so a larger value costs accuracy over long paths;
@@ -878,6 +881,7 @@ class Scene:
         last = np.full(len(o), -1)  # the object each ray just left
         inward = np.zeros(len(o), dtype=bool)  # ... and whether into a sphere
         p1 = o  # where each ray's last event was
+        o1 = np.zeros(len(o), dtype=o.dtype)  # ... and max |coordinate| of its origin then
         # Glass rows per ray, or one for all; no glass at all: no refraction.
         per_ray = len(glass) > 1
         has_glass = bool(np.isfinite(glass).any())
@@ -885,7 +889,7 @@ class Scene:
         for k in range(max_bounces):
             if not len(idx):
                 break
-            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1)
+            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1)
             if not hit.all():
                 idx, d = idx[hit], d[hit]
                 if not len(idx):
@@ -903,11 +907,11 @@ class Scene:
                 v1[back] = reflect_unit(d[back], n[back])
                 event[back] = REFLECT
             yield idx, point, v1, obj, event, face
-            last, inward, p1 = obj, dot(v1, n_out) < 0, point
+            last, inward, p1, o1 = obj, dot(v1, n_out) < 0, point, max_abs(o)
             o = self._spawn(point, d, v1, n, o)
             d = v1
 
-    def _nearest(self, o, d, last, inward, p1):
+    def _nearest(self, o, d, last, inward, p1, o1=None):
         """(t, obj): each ray's nearest hit over every group (obj -1: none), the
         rays as in `_step`; the first group of equal t wins, as in the engine."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
@@ -921,6 +925,7 @@ class Scene:
                 inward,
                 self.t_min if self.spawn == "t_min" else 0,
                 p1,
+                o1,
             )
             closer = tg < t
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
@@ -937,15 +942,16 @@ class Scene:
                 faces[mine] = g.kind.faces_hit(*args, g.method)
         return t, obj, faces
 
-    def _step(self, o, d, last, inward, p1):
+    def _step(self, o, d, last, inward, p1, o1=None):
         """Each ray's next surface: (hit, obj, o, point, n_out, face).
 
         The rays run from o along d, having just left object `last` (-1: none)
-        at p1, inwards into it or not (`inward`). `hit` (n,) says which met an
+        at p1, inwards into it or not (`inward`), p1 reached from an origin whose
+        largest |coordinate| is o1 (None: the rays' first segment). `hit` (n,) says which met an
         object; the rest is for those rays only: the object, the segment's
         origin (p1 for a sphere met again at its far root, see the module), the
         hit point, the unit outward normal there and the mesh face hit (-1)."""
-        t, obj = self._nearest(o, d, last, inward, p1)
+        t, obj = self._nearest(o, d, last, inward, p1, o1)
         hit = obj >= 0
         if not hit.all():
             o, d, t, obj, last, p1 = o[hit], d[hit], t[hit], obj[hit], last[hit], p1[hit]
@@ -996,6 +1002,8 @@ class Scene:
         dtype = point.dtype
         if self.spawn == "exclude":
             scale = np.maximum(np.max(np.abs(point), axis=-1), dtype.type(self.extent))
+            if o is not None:  # (p1 = o + t v0 rounds in units of |o| too)
+                scale = np.maximum(scale, np.max(np.abs(o), axis=-1))
             delta = (SPAWN_ULPS * np.finfo(dtype).eps * scale)[:, None]
             return point - delta * v0
         # "offset": bound the rounding error of p1 = o + t v0 ...
@@ -1338,12 +1346,12 @@ class _Group:
             self._cache[dtype] = tuple(a.astype(dtype) for a in self._arrays)
         return self._cache[dtype]
 
-    def nearest(self, o, d, own, last, inward, t_min, p1):
+    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None):
         """(t, j): each ray's nearest hit in this group, j its index in the group.
 
         `own` (spawn "exclude"): each ray's index into the group of the object
         it just left; p1 is where each ray's last event was (its origin before
-        `_spawn`)."""
+        `_spawn`), reached from an origin of largest |coordinate| o1."""
         arrays = self.arrays(o.dtype)
         t = self.kind.first_root(o[:, None], d[:, None], arrays, self.method, t_min)
         if own is not None:
@@ -1352,8 +1360,9 @@ class _Group:
             rows = np.flatnonzero(self.member[last] & (own >= 0))
             if len(rows):
                 cols = own[rows]
+                o1_rows = None if o1 is None else o1[rows]
                 t[rows, cols] = self.kind.again(
-                    p1[rows], d[rows], arrays, cols, inward[rows], self.method, o[rows]
+                    p1[rows], d[rows], arrays, cols, inward[rows], self.method, o[rows], o1_rows
                 )
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j

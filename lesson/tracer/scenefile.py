@@ -494,6 +494,24 @@ def _mesh(item, where, base):
 MESH_FORMATS = ("obj", "stl", "ply", "off")
 
 
+def _plain_text(data, ext):
+    """A text mesh file's bytes without its byte order mark, UTF-16 or -32 made
+    UTF-8 (Notepad marks UTF-8 files, PowerShell writes UTF-16): trimesh would read
+    the mark as part of the first line and drop that vertex without a word. Binary
+    files (an STL's header, a PLY's body) are left as they are."""
+    encoding = next((enc for bom, enc in _BOMS if data.startswith(bom)), None)
+    if encoding is None:
+        return data
+    try:
+        text = data.decode(encoding).lstrip("\ufeff")
+    except UnicodeDecodeError:
+        return data
+    # (An STL or PLY may be binary, and its first bytes anything: only text is recoded.)
+    if ext in ("stl", "ply") and not text.isascii():
+        return data
+    return text.encode("utf-8")
+
+
 def _mesh_file(value, where, base):
     """(vertices, faces) of a mesh file named relative to the scene file."""
     string(value, f"{where}.file")
@@ -512,7 +530,7 @@ def _mesh_file(value, where, base):
         ) from None
     path = base / value if hasattr(base, "joinpath") else os.path.join(base, value)
     label = f"{where}.file {display_name(value)}"
-    data = read_bytes(path, label, "mesh file")
+    data = _plain_text(read_bytes(path, label, "mesh file"), ext)
     import io
     import logging
 

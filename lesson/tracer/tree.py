@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate
-from .._vec import dot
+from .._vec import dot, max_abs
 from ..numbers import fmt
 from ..reflection import reflect_unit
 from .events import EVENTS, REFLECT
@@ -140,8 +140,9 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
     seg, total = np.zeros(1, int), 1
     o, d, p1, power = p0[None], v0[None], p0[None], np.ones(1)
     last, inward = np.full(1, -1), np.zeros(1, dtype=bool)
+    o1 = np.zeros(1, dtype=p0.dtype)  # max |coordinate| of the origin each p1 was reached from
     for depth in range(max_depth + 1):
-        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1)
+        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1)
         if not hit.all():
             escaped.append((seg[~hit], d[~hit], power[~hit], p1[~hit]))
             seg, d, power = seg[hit], d[hit], power[hit]
@@ -181,6 +182,7 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
             )
         row, child_v, power = row[order], child_v[order], child_power[order]
         add(point[row], child_v, power, np.full(len(row), depth + 1), seg[row], child_event[order])
+        o1 = max_abs(o[row])
         o = scene._spawn(point[row], d[row], child_v, n[row], o[row])
         last, inward, p1 = obj[row], dot(child_v, n_out[row]) < 0, point[row]
         d, seg = child_v, total + np.arange(len(row))

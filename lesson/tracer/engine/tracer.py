@@ -144,7 +144,7 @@ def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
     if spawn == T_MIN:
         return px, py, pz
     if spawn == EXCLUDE:
-        delta = _r(delta_f * max(_max3(px, py, pz), extent), f32)
+        delta = _r(delta_f * max(max(_max3(px, py, pz), extent), _max3(ox, oy, oz)), f32)
         return (
             _r(px - _r(delta * dx, f32), f32),
             _r(py - _r(delta * dy, f32), f32),
@@ -219,7 +219,9 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
         at_glass, ray, base = i * stride, int(ids[i]), i * width
         last, inward, last_face = -1, False, -1
-        p1x, p1y, p1z = ox, oy, oz
+        # The last event's point, and the largest |coordinate| of the origin it was
+        # reached from (p1's rounding grows with both: the spawn delta's scale).
+        p1x, p1y, p1z, o1 = ox, oy, oz, 0.0
         n_events = 0
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
@@ -246,7 +248,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         skip, off = last_face, int(geom[g + 1])
                         c = at_normals + 3 * (off + last_face)
                         side = _dot(dx, dy, dz, mesh_f[c], mesh_f[c + 1], mesh_f[c + 2], f32)
-                        dlt = _r(delta_f * max(_max3(p1x, p1y, p1z), geom[g + 2]), f32)
+                        dlt = _r(delta_f * max(max(_max3(p1x, p1y, p1z), geom[g + 2]), o1), f32)
                     t, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz,
                                             dx, dy, dz, best, skip, f32, int(geom[g]), dlt, off,
                                             p1x, p1y, p1z, side, t_min, stack)  # fmt: skip
@@ -358,7 +360,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
             last_face = face if kind == MESH else -1
             n_events += 1
             last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
-            p1x, p1y, p1z = px, py, pz
+            p1x, p1y, p1z, o1 = px, py, pz, _max3(ox, oy, oz)
             ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
                                 extent, delta_f, gamma, f32)  # fmt: skip
             dx, dy, dz = vx, vy, vz

@@ -272,8 +272,14 @@ def mirror_spheres(i0, i1, o, d, geom, info, spawn, t_min, extent, delta_f, max_
             points[at, 0], points[at, 1], points[at, 2] = px, py, pz
             dirs[at, 0], dirs[at, 1], dirs[at, 2] = s[V, c], s[V + 1, c], s[V + 2, c]
             hits[at], events[at], faces[at] = objs[row[c]], REFLECT, -1
-            # `tracer._spawn`: "exclude" backs p up along the old direction, "t_min" keeps it.
-            delta = delta_f * max(_max3(px, py, pz), extent) if exclude else 0.0
+            # `tracer._spawn`: "exclude" backs p up along the old direction, "t_min" keeps it
+            # (the segment's origin: p1 for the sphere just left, as `_bounce_lanes` took it).
+            if exclude:
+                q = P1 if last[c] == objs[row[c]] else O
+                reach = max(_max3(px, py, pz), extent)
+                delta = delta_f * max(reach, _max3(s[q, c], s[q + 1, c], s[q + 2, c]))
+            else:
+                delta = 0.0
             s[O, kept], s[O + 1, kept], s[O + 2, kept] = (
                 (px - delta * dx, py - delta * dy, pz - delta * dz) if exclude else (px, py, pz)
             )

@@ -370,7 +370,7 @@ class Mesh(Surface):
     again_from_p1 = False
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None):
+    def again(p1, d, arrays, cols, inward, method, o=None, o1=None):
         """Rays that just left meshes `cols` at p1, now from their backed-up origin o
         along d: the nearest t from o, skipping each face whose plane passes within
         the spawn delta of p1 and that d leaves to the same side as the face left
@@ -381,11 +381,16 @@ class Mesh(Surface):
         t = np.full(len(p1), np.inf, dtype=p1.dtype)
         for jj in np.unique(cols):
             rows = np.flatnonzero(cols == jj)
-            t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method)
+            o1_rows = None if o1 is None else o1[rows]
+            t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method, o1_rows)
         return t
 
-    def _again(self, o, p1, d, inward, method):
+    def _again(self, o, p1, d, inward, method, o1=None):
+        # delta as the spawn's: p1's rounding grows with |p1|, the mesh's size and the
+        # |coordinates| of the origin p1 was reached from (a ray from 100 sizes away)
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
+        if o1 is not None:
+            scale = np.maximum(scale, o1)
         delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
         n = len(p1)
         if p1.dtype == np.float64 and self._big():
