@@ -316,6 +316,31 @@ def test_glass_meshes_must_be_closed_oriented_and_outward(faces, words):
     Mesh(TETRA_V, faces)  # a mirror may be any surface
 
 
+@pytest.mark.parametrize("size", [2.0**-500, 1e-120, 1e-60, 1.0, 1e60, 1e120, 2.0**500])
+def test_a_glass_mesh_is_checked_alike_at_every_size(each_backend, size):
+    """The checks and the winding number take products of three lengths, which
+    leave float64 beyond 1e+-102: scaled by powers of two, a closed outward glass
+    mesh is accepted at every size (and traced as at size 1), an inward one refused,
+    a glass sphere inside it refused, its centre inside and a point beyond outside."""
+    ball = faceted_sphere([size, -size, 0], size, 1, glass=1.5)
+    assert list(ball.contains(np.array([[1, -1, 0], [1, -1, 2.5]]) * size)) == [True, False]
+    unit = faceted_sphere([1, -1, 0], 1, 1, glass=1.5)
+    with np.errstate(over="ignore", under="ignore"):  # (inf, or 0, where size**3 is)
+        volume = unit.volume() * np.float64(size) ** 3
+    assert ball.volume() == pytest.approx(volume, rel=1e-12, abs=0)
+    with pytest.raises(InputError, match="inward"):
+        Mesh(ball.vertices, ball.faces[:, ::-1], glass=1.5)
+    with pytest.raises(InputError, match="overlap, nest or touch"):
+        Scene([ball, Sphere([size, -size, 0], size / 4, glass=1.33)])
+    paths = Scene([ball], backend=each_backend).trace_many(
+        np.array([[-2.0, -1.2, 0.1]]) * size, [[1.0, 0.05, 0.0]], 8
+    )
+    ref = Scene([unit], backend=each_backend).trace_many([[-2.0, -1.2, 0.1]], [[1.0, 0.05, 0.0]], 8)
+    assert paths.path(0).events == ref.path(0).events == ("refract", "refract")
+    assert np.all(np.isfinite(paths.points))
+    assert np.allclose(paths.points / size, ref.points, rtol=0, atol=1e-12)
+
+
 def test_a_zero_area_face_does_not_close_a_hole():
     """A T-junction closed only by a sliver of zero area (skipped by the tracer, which
     could then pass between the faces there) is open; a vertex repeated at the same

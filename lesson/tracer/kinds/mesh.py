@@ -139,7 +139,9 @@ class Mesh(Surface):
         >>> round(tetra.volume(), 12)
         0.166666666667
         """
-        return _signed_volume(self)[0]
+        volume, _, e = _signed_volume(self)
+        with np.errstate(over="ignore"):  # (beyond float64: inf, as it is)
+            return float(np.ldexp(volume, 3 * e))
 
     def edges(self):
         """The edges of the kept faces: (E, 2) vertex indices, each edge once (i < j)."""
@@ -158,6 +160,11 @@ class Mesh(Surface):
         rows = max(1, CHUNK // len(self))
         for s in range(0, len(p), rows):
             a, b, c = (q[None] - p[s : s + rows, None] for q in (self.q1, self.q2, self.q3))
+            # Each point's differences to each face scaled by a power of two (exactly) to
+            # the order of 1: the formula is a ratio of cubes, which overflow beyond 1e102
+            # and underflow below 1e-102 of the float range.
+            e = np.frexp(np.maximum(np.maximum(max_abs(a), max_abs(b)), max_abs(c)))[1]
+            a, b, c = (np.ldexp(x, -e[..., None]) for x in (a, b, c))
             la, lb, lc = (np.sqrt(dot(x, x)) for x in (a, b, c))
             den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb
             w[s : s + rows] = np.sum(np.arctan2(dot(a, cross(b, c)), den), axis=1) / (2 * np.pi)
@@ -547,28 +554,35 @@ def _check_solid(mesh):
             f"run in the same direction by both their faces, e.g. vertices {a}-{b} by faces "
             f"{f1} and {f2}; reverse the vertex order of the faces on one side"
         )
-    volume, error = _signed_volume(mesh)
+    volume, error, _ = _signed_volume(mesh)
     if abs(volume) <= error:
         raise _validate.InputError(
-            f"glass meshes must enclose a volume: the signed volume {volume:.4g} is zero "
-            "to rounding (a surface folded onto itself)"
+            f"glass meshes must enclose a volume: the signed volume {mesh.volume():.4g} is "
+            "zero to rounding (a surface folded onto itself)"
         )
     if volume < 0:
         raise _validate.InputError(
             f"glass meshes' faces must point outward (right-hand rule on q1 q2 q3): they point "
-            f"inward (signed volume {volume:.4g}); reverse each face's vertex order"
+            f"inward (signed volume {mesh.volume():.4g}); reverse each face's vertex order"
         )
 
 
 def _signed_volume(mesh):
-    """(V, bound): the signed volume (1/6) sum a . (b x c) of the kept faces, taken about
-    the vertices' mean (fewer digits lost to cancellation), and a bound on its rounding."""
-    r0 = mesh.vertices.mean(axis=0)
-    a, b, c = (q - r0 for q in (mesh.q1, mesh.q2, mesh.q3))
+    """(V, bound, e): the signed volume 2**(3 e) V of the kept faces, (1/6) sum a . (b x c)
+    taken about the vertices' mean (fewer digits lost to cancellation), and a bound on
+    its rounding in the same units. The vertices are scaled by powers of two (exactly),
+    first for their mean, then for the differences, to the order of 1: the products of
+    three lengths would overflow beyond 1e102 and underflow below 1e-102."""
+    big = np.frexp(max_abs(mesh.vertices).max())[1]
+    r0 = np.ldexp(mesh.vertices, -big).mean(axis=0)
+    a, b, c = (np.ldexp(q, -big) - r0 for q in (mesh.q1, mesh.q2, mesh.q3))
+    e = int(np.frexp(max(max_abs(a).max(), max_abs(b).max(), max_abs(c).max()))[1])
+    a, b, c = (np.ldexp(x, -e) for x in (a, b, c))
+    e += int(big)
     terms = dot(a, cross(b, c))
     size = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) * np.linalg.norm(c, axis=1)
     eps = np.finfo(np.float64).eps
-    return float(np.sum(terms) / 6), float(16 * eps * np.sum(size) / 6)
+    return float(np.sum(terms) / 6), float(16 * eps * np.sum(size) / 6), e
 
 
 def _whole(flat):
