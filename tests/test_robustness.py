@@ -407,7 +407,7 @@ def test_offset_bound_with_the_segment_origin_prevents_self_hits(dist, dtype):
     p = o + t[:, None] * d
     n = np.where((d @ tri.normal > 0)[:, None], -tri.normal, tri.normal).astype(dtype)
     v1 = d - 2 * np.sum(d * n, axis=1)[:, None] * n
-    po = Scene([tri], spawn="offset")._spawn(p, d, v1, n, o)
+    po = Scene([tri], spawn="offset")._spawn(p, d, v1, n, np.max(np.abs(o), axis=1))
     again = triangle.triangle_hits(po, v1, q1, q2, q3)[0]
     assert not np.isfinite(again).any()
 

@@ -120,11 +120,10 @@ SPARE_ROWS = 256
 FLOAT64 = np.dtype(np.float64)
 # delta = SPAWN_ULPS * eps * (size of the scene, or |o| for a ray from farther out):
 # more rounding units of the largest coordinate than the error of any p1 or plane
-# distance. Measured
-# (lesson.numerics.report, corner cube aimed at its seams): 2 loses rays, 4 and up
-# return every one. A bounce from one surface to another moves the path
-# sideways by up to delta, so a larger value costs accuracy over long paths;
-# 16 keeps a factor 8 margin.
+# distance. Measured (lesson.numerics.report, corner cube aimed at its seams): 2
+# loses rays, 4 and up return every one. A bounce from one surface to another
+# moves the path sideways by up to delta, so a larger value costs accuracy over
+# long paths; 16 keeps a factor 8 margin.
 SPAWN_ULPS = 16
 # "offset": the error bound of a hit point is gamma(OFFSET_ULPS) times the
 # magnitudes involved (see the module docstring).
@@ -908,7 +907,7 @@ class Scene:
                 event[back] = REFLECT
             yield idx, point, v1, obj, event, face
             last, inward, p1, o1 = obj, dot(v1, n_out) < 0, point, max_abs(o)
-            o = self._spawn(point, d, v1, n, o)
+            o = self._spawn(point, d, v1, n, o1)
             d = v1
 
     def _nearest(self, o, d, last, inward, p1, o1=None):
@@ -994,24 +993,25 @@ class Scene:
                 split[glass] = ~tir
         return v1, event, n, split
 
-    def _spawn(self, point, v0, v1, n, o=None):
-        """The origin of the next segment (see the module's docstring); o, if
-        given, the origin of the segment that ended at `point`."""
+    def _spawn(self, point, v0, v1, n, o1=None):
+        """The origin of the next segment (see the module's docstring); o1, if
+        given, the largest |coordinate| of the origin of the segment that ended at
+        `point` (`max_abs`)."""
         if self.spawn == "t_min":
             return point
         dtype = point.dtype
         if self.spawn == "exclude":
-            scale = np.maximum(np.max(np.abs(point), axis=-1), dtype.type(self.extent))
-            if o is not None:  # (p1 = o + t v0 rounds in units of |o| too)
-                scale = np.maximum(scale, np.max(np.abs(o), axis=-1))
+            scale = np.maximum(max_abs(point), dtype.type(self.extent))
+            if o1 is not None:  # (p1 = o + t v0 rounds in units of |o| too)
+                scale = np.maximum(scale, o1)
             delta = (SPAWN_ULPS * np.finfo(dtype).eps * scale)[:, None]
             return point - delta * v0
         # "offset": bound the rounding error of p1 = o + t v0 ...
         u = np.finfo(dtype).eps / 2
         gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
-        bound = np.max(np.abs(point), axis=-1) + dtype.type(self.extent)
-        if o is not None:
-            bound = bound + np.max(np.abs(o), axis=-1)
+        bound = max_abs(point) + dtype.type(self.extent)
+        if o1 is not None:
+            bound = bound + o1
         error = (gamma * bound).astype(dtype)
         # ... project it onto the normal, step that far to the side v1 leaves into,
         d = error * np.sum(np.abs(n), axis=-1)

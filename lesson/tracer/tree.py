@@ -183,7 +183,7 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
         row, child_v, power = row[order], child_v[order], child_power[order]
         add(point[row], child_v, power, np.full(len(row), depth + 1), seg[row], child_event[order])
         o1 = max_abs(o[row])
-        o = scene._spawn(point[row], d[row], child_v, n[row], o[row])
+        o = scene._spawn(point[row], d[row], child_v, n[row], o1)
         last, inward, p1 = obj[row], dot(child_v, n_out[row]) < 0, point[row]
         d, seg = child_v, total + np.arange(len(row))
         total += len(row)
