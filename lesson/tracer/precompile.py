@@ -73,6 +73,9 @@ def _steps():
     rng = np.random.default_rng(0)
     o, d = 6 * rng.normal(size=(32, 3)), rng.normal(size=(32, 3))
     d -= 0.2 * o
+    # The last ray meets the glass octahedron at its lowest vertex: a seam, whose faces the
+    # numpy backend hands to the compiled `seams.silhouette`.
+    o[-1], d[-1] = [0.1, 0.05, -3.0], [-0.1, -0.05, 2.0]
 
     def rays(dtype):
         return o.astype(dtype), d.astype(dtype)

@@ -35,8 +35,9 @@ tri_face (F,) int64                 each reordered triangle's face index
 
 The traversal reads them flattened (`flatten`, `BVH.flat`): mesh_f, float64, holds
 nodes_lo, nodes_hi, tri_q1, tri_q2, tri_q3, the faces' unit normals and
-child_boxes one after another, mesh_i, int64, nodes_info, tri_face and the faces'
-numbers as given (`layout` gives where each starts). Two arrays rather than ten:
+child_boxes one after another, mesh_i, int64, nodes_info, tri_face, the faces'
+numbers as given and their seams for `engine.seams` (`layout` gives where each
+starts). Two arrays rather than ten:
 compiled code counts the references to each array at each call of the search,
 and for a ray that misses the mesh's box that took 37 ns where the box test
 takes 10 (17 ns with two).
@@ -137,10 +138,13 @@ class BVH:
         return flatten(self)
 
 
-def flatten(tree, normals=None, given=None):
+def flatten(tree, normals=None, given=None, seams=None):
     """(mesh_f, mesh_i, n_nodes, n_faces): the BVH's arrays in the two flat ones that
     `bvh_nearest` reads (see Layout), with the faces' unit normals (F, 3), read only
-    with delta >= 0, and their numbers as given (F,), read by the tracer (zeros if None).
+    with delta >= 0, and their numbers as given (F,), read by the tracer (zeros if None),
+    then `seams` = (positions (F,), neighbours (F, 3)), read by `seams.silhouette`: each
+    face's triangle among tri_* and the faces across its sides (by default, a single
+    tree's positions and no neighbours, -1).
 
     >>> q1, q2, q3 = np.zeros((1, 3)), np.eye(3)[:1], np.eye(3)[1:2]
     >>> mesh_f, mesh_i, n, f = flatten(build(q1, q2, q3))
@@ -151,18 +155,24 @@ def flatten(tree, normals=None, given=None):
     f = len(tree.tri_face)
     normals = np.zeros((f, 3)) if normals is None else normals
     given = np.zeros(f, dtype=np.int64) if given is None else given
+    if seams is None:
+        positions = np.zeros(f, dtype=np.int64)
+        positions[tree.tri_face] = np.arange(f)
+        seams = positions, np.full((f, 3), -1, dtype=np.int64)
     floats = (tree.nodes_lo, tree.nodes_hi, tree.tri_q1, tree.tri_q2, tree.tri_q3, normals,
               tree.child_boxes)  # fmt: skip
     mesh_f = np.concatenate([np.ravel(a) for a in floats]).astype(np.float64)
-    mesh_i = np.concatenate([np.ravel(tree.nodes_info), tree.tri_face, given])
-    return mesh_f, mesh_i.astype(np.int64), len(tree), f
+    ints = (tree.nodes_info, tree.tri_face, given, seams[0], seams[1])
+    mesh_i = np.concatenate([np.ravel(np.asarray(a, dtype=np.int64)) for a in ints])
+    return mesh_f, mesh_i, len(tree), f
 
 
 @jit
 def layout(n_nodes, n_faces):
     """Where `flatten`'s arrays start: in mesh_f nodes_hi, tri_q1, tri_q2, tri_q3, the
     normals and child_boxes (nodes_lo at 0), in mesh_i tri_face and the faces' numbers
-    as given (nodes_info at 0). Node k's box is at 3 k, face i's vertex at 3 i, the
+    as given (nodes_info at 0; then, n_faces and 2 n_faces further on, the seams'
+    positions and neighbours). Node k's box is at 3 k, face i's vertex at 3 i, the
     children's boxes of node k at 24 k, its info at 8 k, from where they start."""
     n, f = n_nodes, n_faces
     at_q1 = 6 * n

@@ -41,6 +41,7 @@ from . import bvh as _bvh
 from . import kernels as k
 from . import lanes as _lanes
 from . import rays as _rays
+from . import seams as _seams
 from .tracer import (
     LANES_MIN,
     MESH,
@@ -182,7 +183,13 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
         t[i0 + i] = best[i]
         hit[i0 + i] = info[3 * j + 2] if j >= 0 else -1
         if j >= 0 and info[3 * j] == MESH:
-            face[i0 + i] = mesh_i[at_given + int(geom[WIDTH * j + 1]) + local[i]]
+            g = WIDTH * j
+            # On a seam, the face the ray meets from the side it comes from (as traced).
+            f = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces, int(geom[g + 1]),
+                                  int(geom[g + 3]), int(geom[g + 4]), info[3 * j + 1], local[i],
+                                  best[i], rays[0, i], rays[1, i], rays[2, i], rays[3, i],
+                                  rays[4, i], rays[5, i], geom[g + 2], f32)  # fmt: skip
+            face[i0 + i] = mesh_i[at_given + int(geom[g + 1]) + f]
         else:
             face[i0 + i] = -1
     return bad

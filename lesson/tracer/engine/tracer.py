@@ -32,7 +32,9 @@ the same numbers whatever the threads, the chunks or the backend. A mesh is one 
 (its tree's root in the packed BVH of the scene's meshes, the offset of its
 faces in the per-face arrays, its extent) and is scanned with
 `engine.bvh.bvh_nearest` up to the best t so far (ties: the earlier object,
-then the lower face); the face hit is kept per event, its normal the face's.
+then the lower face); the face hit is kept per event, its normal the face's:
+on a seam of a closed mesh, the face met from the side the ray comes from
+(`seams.silhouette`: a ray grazing an edge meets faces from both sides).
 Under "exclude" a ray that has just left a mesh, from the backed-up origin,
 skips the face it left, and the faces whose plane passes within delta of p1
 that it leaves to the same side (`bvh.bvh_nearest`): a ray refracted into a
@@ -48,6 +50,7 @@ import numpy as np
 from . import bvh as _bvh
 from . import kernels as k
 from . import lanes as _lanes
+from . import seams as _seams
 from . import wavefront as _wavefront
 from .triangle import COMPILED, INF, METHOD_IDS, _dot, _max3, _r, framed_tuv, jit, ray_frame
 
@@ -93,26 +96,35 @@ def pack(groups, dtype):
     `dtype` and then float64 (a float32 scene's values, held exactly).
 
     A mesh is one row: geom holds its tree's root in the packed BVH, the offset
-    of its faces in the packed per-face arrays, its extent and its number of
-    faces. `meshes` is the packed BVH (`bvh.pack`) flattened with each kept
-    face's unit normal in `dtype` and its number as given, mesh after mesh
-    (`bvh.flatten`: (mesh_f, mesh_i, n_nodes, n_faces); dummies for none)."""
-    rows, info, trees, normals, given = [], [], [], [], []
-    faces = 0
+    of its faces in the packed per-face arrays, its extent, its number of faces
+    and its sigma for `seams.silhouette`. `meshes` is the packed BVH (`bvh.pack`)
+    flattened with each kept face's unit normal in `dtype`, its number as given
+    and its seams (its triangle in the packed tree, its neighbours), mesh after
+    mesh (`bvh.flatten`: (mesh_f, mesh_i, n_nodes, n_faces); dummies for none)."""
+    rows, info, trees, normals, given, positions, neighbours = [], [], [], [], [], [], []
+    faces = triangles = 0
     dt = np.dtype(dtype)
     for g in groups:
         kind = g.kind.engine_id
         method = METHOD_ID[kind][g.method]
         if kind == MESH:
             meshes = g.arrays(dt)[0]
-            cols = np.zeros((len(meshes), 4))
+            cols = np.zeros((len(meshes), 5))
             for j, mesh in enumerate(meshes):
-                # Its tree's root, its faces' offset, its size for the spawn delta, its faces.
-                cols[j] = len(trees), faces, float(dt.type(mesh.extent())), len(mesh)
-                trees.append(mesh.bvh(dt))
+                # Its tree's root, its faces' offset, its size for the spawn delta, its
+                # faces, whether it has an inside (its seams' sigma).
+                sigma, across = mesh.seams()
+                cols[j] = len(trees), faces, float(dt.type(mesh.extent())), len(mesh), sigma
+                tree = mesh.bvh(dt)
+                trees.append(tree)
                 normals.append(mesh.normals.astype(dt).astype(np.float64))
                 given.append(mesh.face_index)
+                at = np.empty(len(mesh), dtype=np.int64)
+                at[tree.tri_face] = triangles + np.arange(len(mesh))
+                positions.append(at)
+                neighbours.append(across)
                 faces += len(mesh)
+                triangles += len(tree.tri_face)
         else:
             arrays = g.arrays(dt)
             cols = np.column_stack([a.reshape(len(g.index), -1) for a in arrays])
@@ -126,7 +138,8 @@ def pack(groups, dtype):
         geom[np.array(info, dtype=np.int64).reshape(-1, 3)[:, 0] == MESH, 0] = roots[
             mesh_rows.astype(np.int64)
         ]
-        meshes = _bvh.flatten(tree, np.concatenate(normals), np.concatenate(given))
+        seams = np.concatenate(positions), np.concatenate(neighbours)
+        meshes = _bvh.flatten(tree, np.concatenate(normals), np.concatenate(given), seams)
     else:  # never read: the loop meets no mesh
         meshes = (np.zeros(1), np.zeros(1, dtype=np.int64), 0, 0)
     return geom.ravel(), np.array(info, dtype=np.int64).ravel(), meshes
@@ -327,6 +340,11 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 py = _r(oy + _r(best * dy, f32), f32)
                 pz = _r(oz + _r(best * dz, f32), f32)
                 if kind == MESH:
+                    # On a seam, the face the ray meets from the side it comes from.
+                    face = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces, int(geom[g + 1]),
+                                             int(geom[g + 3]), int(geom[g + 4]), method, face,
+                                             best, ox, oy, oz, dx, dy, dz, geom[g + 2],
+                                             f32)  # fmt: skip
                     c = at_normals + 3 * (int(geom[g + 1]) + face)
                     mx, my, mz = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                 else:

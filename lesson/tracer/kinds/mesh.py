@@ -19,6 +19,12 @@ Each face is the triangle q1 q2 q3 = vertices[face] and is tested with the
 kernels of `lesson.triangle` (watertight by default): a vertex shared by two
 faces gives the same numbers in both, so a ray through a shared edge or vertex
 of a closed mesh cannot slip through (tests/test_mesh.py aims rays at them).
+A ray that meets an edge or a vertex meets every face there at the same t, to
+rounding; where it meets some from the front and others from the back it only
+grazes the solid, and of a closed, consistently oriented mesh (`seams()`) it
+meets the face seen from the side it comes from (`lesson.tracer.engine.seams`;
+tests/test_seams.py): else the reflection off a face met from behind would
+send it into a closed mirror, and glass would take its exit for an entry.
 
 How rays find the nearest face
 ------------------------------
@@ -170,6 +176,61 @@ class Mesh(Surface):
             w[s : s + rows] = np.sum(np.arctan2(dot(a, cross(b, c)), den), axis=1) / (2 * np.pi)
         return w
 
+    def seams(self):
+        """(sigma, neighbours (F, 3)) of the kept faces, for the rule of rays that meet
+        an edge or a vertex on the silhouette (`lesson.tracer.engine.seams`): sigma +1
+        for a closed, consistently oriented mesh with outward faces, -1 inward, 0 for
+        any other (no inside: the faces found are kept); neighbours[k, e] the kept face
+        across side e (q1q2, q2q3, q3q1) of kept face k. Made once.
+
+        >>> tetra = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        ...              [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+        >>> sigma, across = tetra.seams()
+        >>> sigma, across[0].tolist()  # face 0's sides 0-2, 2-1, 1-0
+        (1, [2, 3, 1])
+        >>> Mesh(tetra.vertices, tetra.faces[:3]).seams()[0]  # open: no inside
+        0
+        """
+        if "seams" not in self._cast:
+            from ..engine.seams import seam_arrays
+
+            volume, bound, _ = _signed_volume(self)
+            self._cast["seams"] = seam_arrays(self.faces[self.face_index], self.vertices,
+                                              volume if abs(volume) > bound else 0.0)  # fmt: skip
+        return self._cast["seams"]
+
+    def _silhouettes(self, o, d, t, k, method):
+        """`seams.silhouette` of the rays o + t d (t finite) that met kept faces k: the
+        faces they meet from the side they come from, where they graze an edge or a
+        vertex. Only the rays within reach of a neighbouring face's plane are looked at
+        (one at a time: they are few)."""
+        sigma, across = self.seams()
+        if sigma == 0 or len(k) == 0:
+            return k
+        from ..engine import seams
+        from ..engine import triangle as kernel
+
+        dtype = o.dtype
+        hit = np.flatnonzero(np.isfinite(t) & (k >= 0))  # (the misses' k is -1)
+        o64, d64, t64 = (np.asarray(x, dtype=np.float64) for x in (o, d, t))
+        p = o64[hit] + t64[hit, None] * d64[hit]
+        extent = float(dtype.type(self.extent()))
+        scale = np.maximum(np.maximum(max_abs(p), max_abs(o64[hit])), extent)
+        # Twice the rule's delta: the rule itself decides, on the tree's vertices.
+        delta = 2 * seams.SEAM_ULPS * np.finfo(dtype).eps * scale
+        g = across[k[hit]]
+        gap = np.abs(np.sum((p[:, None] - self.q1[g]) * self.normals[g], axis=2))
+        near = hit[(gap <= delta[:, None]).any(axis=1)]
+        if len(near) == 0:
+            return k
+        flat, mid, f32 = self._flat(dtype), kernel.METHOD_IDS[method], dtype == np.float32
+        k = k.copy()
+        for i in near:
+            k[i] = seams.silhouette(*flat, 0, len(self), sigma, mid, int(k[i]), float(t64[i]),
+                                    *(float(x) for x in o64[i]), *(float(x) for x in d64[i]),
+                                    extent, f32)  # fmt: skip
+        return k
+
     def outward_normals(self, points, faces):
         # normals are those of the faces kept (face_index, ascending), faces as given.
         return self.normals[np.searchsorted(self.face_index, faces)].astype(np.float64)
@@ -240,7 +301,11 @@ class Mesh(Surface):
         if key not in self._cast:
             from ..engine import bvh
 
-            self._cast[key] = bvh.flatten(self.bvh(dtype), self.normals.astype(np.float64))
+            tree = self.bvh(dtype)
+            positions = np.empty(len(self), dtype=np.int64)
+            positions[tree.tri_face] = np.arange(len(self))
+            normals = self.normals.astype(dtype).astype(np.float64)  # (as the tracer's)
+            self._cast[key] = bvh.flatten(tree, normals, None, (positions, self.seams()[1]))
         return self._cast[key]
 
     def _nearest(self, o, d, method, skip=None, t_max=None, t_min=0.0):
@@ -470,7 +535,9 @@ class Mesh(Surface):
 def _faces_hit(o, d, t, meshes, j, method):
     for jj in np.unique(j):
         rows = np.flatnonzero(j == jj)
-        yield jj, rows, meshes[jj]._faces_at(o[rows], d[rows], t[rows], method)
+        mesh, o_j, d_j, t_j = meshes[jj], o[rows], d[rows], t[rows]
+        yield jj, rows, mesh._silhouettes(o_j, d_j, t_j, mesh._faces_at(o_j, d_j, t_j, method),
+                                          method)  # fmt: skip
 
 
 class _Meshes(tuple):
