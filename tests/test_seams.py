@@ -192,3 +192,38 @@ def test_rays_aimed_at_a_glass_cubes_edges_and_corners_come_out(backend):
         p, v = paths.points[hit, last], paths.directions[hit, last]
         assert np.all(np.isfinite(p)) and np.all(np.isfinite(v))
         assert not glass.contains(p + 1e-6 * v).any()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("subdivisions", [1, 2, 3])
+def test_a_convex_mirror_reflects_a_ray_from_outside_once_even_at_its_seams(backend, subdivisions):
+    # After the reflection off a face, the ray is in front of it, and a convex solid lies
+    # behind each of its faces: nothing is left to meet. At a convex edge or vertex the
+    # "exclude" rule tested each neighbour that the reflected ray crosses to its other
+    # side (a corner seen from inside reflects off it next); seen from outside, such a
+    # neighbour lies behind the face left, and was met again at t ~ delta (8 to 12 rays
+    # in 12000 aimed at a faceted sphere's vertices and edges reflected twice).
+    _backend(backend)
+    rng = np.random.default_rng(9 + subdivisions)
+    mesh = shapes.faceted_sphere([0.1, -0.2, 0.3], 1.5, subdivisions=subdivisions)
+    kept = mesh.faces[mesh.face_index]
+    pairs = np.sort(np.concatenate([kept[:, [0, 1]], kept[:, [1, 2]], kept[:, [2, 0]]]), axis=1)
+    pairs = np.unique(pairs, axis=0)
+    n = 3000
+    s = rng.uniform(0, 1, (n, 1))
+    a, b = mesh.vertices[pairs[rng.integers(len(pairs), size=n)]].transpose(1, 0, 2)
+    targets = np.concatenate([mesh.vertices[rng.integers(len(mesh.vertices), size=n)],
+                              a + s * (b - a)])  # fmt: skip
+    o = origins(2 * n, rng, r=6.0)
+    d = targets - o
+    paths = lesson.Scene([mesh], backend=backend).trace_many(o, d, 4)
+    hit = paths.count >= 1
+    assert hit.mean() > 0.9
+    # A ray that grazes its first face (|cos| < 0.01) is left out: its hit point strays
+    # along the face by up to eps |o| / |cos|, farther than the spawn's delta from the
+    # neighbours' planes there (see the issue's note).
+    k = np.searchsorted(mesh.face_index, paths.faces[hit, 0])
+    cos = np.sum(mesh.normals[k] * d[hit], axis=1) / np.linalg.norm(d[hit], axis=1)
+    steep = np.abs(cos) >= 0.01
+    assert steep.mean() > 0.95
+    assert paths.count[hit][steep].max() == 1, np.bincount(paths.count[hit][steep])

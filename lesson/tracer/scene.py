@@ -881,6 +881,7 @@ class Scene:
         inward = np.zeros(len(o), dtype=bool)  # ... and whether into a sphere
         p1 = o  # where each ray's last event was
         o1 = np.zeros(len(o), dtype=o.dtype)  # ... and max |coordinate| of its origin then
+        n1 = np.zeros_like(o)  # ... and the outward normal there
         # Glass rows per ray, or one for all; no glass at all: no refraction.
         per_ray = len(glass) > 1
         has_glass = bool(np.isfinite(glass).any())
@@ -888,7 +889,7 @@ class Scene:
         for k in range(max_bounces):
             if not len(idx):
                 break
-            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1)
+            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1, n1)
             if not hit.all():
                 idx, d = idx[hit], d[hit]
                 if not len(idx):
@@ -906,11 +907,11 @@ class Scene:
                 v1[back] = reflect_unit(d[back], n[back])
                 event[back] = REFLECT
             yield idx, point, v1, obj, event, face
-            last, inward, p1, o1 = obj, dot(v1, n_out) < 0, point, max_abs(o)
+            last, inward, p1, o1, n1 = obj, dot(v1, n_out) < 0, point, max_abs(o), n_out
             o = self._spawn(point, d, v1, n, o1)
             d = v1
 
-    def _nearest(self, o, d, last, inward, p1, o1=None):
+    def _nearest(self, o, d, last, inward, p1, o1=None, n1=None):
         """(t, obj): each ray's nearest hit over every group (obj -1: none), the
         rays as in `_step`; the first group of equal t wins, as in the engine."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
@@ -925,6 +926,7 @@ class Scene:
                 self.t_min if self.spawn == "t_min" else 0,
                 p1,
                 o1,
+                n1,
             )
             closer = tg < t
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
@@ -941,16 +943,17 @@ class Scene:
                 faces[mine] = g.kind.faces_hit(*args, g.method)
         return t, obj, faces
 
-    def _step(self, o, d, last, inward, p1, o1=None):
+    def _step(self, o, d, last, inward, p1, o1=None, n1=None):
         """Each ray's next surface: (hit, obj, o, point, n_out, face).
 
         The rays run from o along d, having just left object `last` (-1: none)
         at p1, inwards into it or not (`inward`), p1 reached from an origin whose
-        largest |coordinate| is o1 (None: the rays' first segment). `hit` (n,) says which met an
+        largest |coordinate| is o1 (None: the rays' first segment), the outward
+        normal there n1 (None: not known). `hit` (n,) says which met an
         object; the rest is for those rays only: the object, the segment's
         origin (p1 for a sphere met again at its far root, see the module), the
         hit point, the unit outward normal there and the mesh face hit (-1)."""
-        t, obj = self._nearest(o, d, last, inward, p1, o1)
+        t, obj = self._nearest(o, d, last, inward, p1, o1, n1)
         hit = obj >= 0
         if not hit.all():
             o, d, t, obj, last, p1 = o[hit], d[hit], t[hit], obj[hit], last[hit], p1[hit]
@@ -1346,12 +1349,13 @@ class _Group:
             self._cache[dtype] = tuple(a.astype(dtype) for a in self._arrays)
         return self._cache[dtype]
 
-    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None):
+    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None, n1=None):
         """(t, j): each ray's nearest hit in this group, j its index in the group.
 
         `own` (spawn "exclude"): each ray's index into the group of the object
         it just left; p1 is where each ray's last event was (its origin before
-        `_spawn`), reached from an origin of largest |coordinate| o1."""
+        `_spawn`), reached from an origin of largest |coordinate| o1, with the
+        outward normal n1 there (None: not known)."""
         arrays = self.arrays(o.dtype)
         t = self.kind.first_root(o[:, None], d[:, None], arrays, self.method, t_min)
         if own is not None:
@@ -1361,9 +1365,9 @@ class _Group:
             if len(rows):
                 cols = own[rows]
                 o1_rows = None if o1 is None else o1[rows]
-                t[rows, cols] = self.kind.again(
-                    p1[rows], d[rows], arrays, cols, inward[rows], self.method, o[rows], o1_rows
-                )
+                n1_rows = None if n1 is None else n1[rows]
+                t[rows, cols] = self.kind.again(p1[rows], d[rows], arrays, cols, inward[rows],
+                                                self.method, o[rows], o1_rows, n1_rows)  # fmt: skip
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 

@@ -141,8 +141,9 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
     o, d, p1, power = p0[None], v0[None], p0[None], np.ones(1)
     last, inward = np.full(1, -1), np.zeros(1, dtype=bool)
     o1 = np.zeros(1, dtype=p0.dtype)  # max |coordinate| of the origin each p1 was reached from
+    n1 = np.zeros((1, 3), dtype=p0.dtype)  # ... and the outward normal at p1
     for depth in range(max_depth + 1):
-        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1)
+        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1, n1)
         if not hit.all():
             escaped.append((seg[~hit], d[~hit], power[~hit], p1[~hit]))
             seg, d, power = seg[hit], d[hit], power[hit]
@@ -184,7 +185,7 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
         add(point[row], child_v, power, np.full(len(row), depth + 1), seg[row], child_event[order])
         o1 = max_abs(o[row])
         o = scene._spawn(point[row], d[row], child_v, n[row], o1)
-        last, inward, p1 = obj[row], dot(child_v, n_out[row]) < 0, point[row]
+        last, inward, p1, n1 = obj[row], dot(child_v, n_out[row]) < 0, point[row], n_out[row]
         d, seg = child_v, total + np.arange(len(row))
         total += len(row)
     fields = {name: np.concatenate(x) for name, x in parts.items()}

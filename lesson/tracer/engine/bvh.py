@@ -684,16 +684,20 @@ def new_stack():
 @jit_inline
 def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy, dz, t_max,
                 skip_face, f32=False, root=0, delta=-1.0, offset=0, px=0.0, py=0.0, pz=0.0,
-                side=0.0, t_min=0.0, stack=None):  # fmt: skip
+                side=0.0, t_min=0.0, stack=None, n1x=0.0, n1y=0.0, n1z=0.0):  # fmt: skip
     """(t, face) of the ray's nearest hit with t_min < t < t_max, (inf, -1) for none.
 
     With delta >= 0, for a ray that has just left face `skip_face` of this mesh at
-    p (px, py, pz) with d . n = `side` there: a face whose plane passes within
-    delta of p (a neighbour across an edge or a vertex, or a face in the same
-    plane) is skipped if the ray leaves it to the same side as the face left,
-    d . n_face of the sign of `side` (crossing it would be the same event again:
-    a ray refracted in on an edge of a glass mesh), and tested if not (a mirror's
-    corner seen from inside reflects the ray off the neighbour next).
+    p (px, py, pz) with d . n = `side` there, n1 (n1x, n1y, n1z) that face's normal
+    (0: not known): a face whose plane passes within delta of p (a neighbour across
+    an edge or a vertex, or a face in the same plane) is skipped if the ray leaves
+    it to the same side as the face left, d . n_face of the sign of `side` (crossing
+    it would be the same event again: a ray refracted in on an edge of a glass
+    mesh), or if it lies on the other side of the face left than the ray goes, its
+    centroid c with (c - p) . n1 of the other sign than `side` (a convex edge seen
+    from outside: the rays beside this one reflect off the face left alone). It is
+    tested if not (a mirror's corner seen from inside reflects the ray off the
+    neighbour next).
     The faces' unit normals are those of `flatten`, face f's at offset + f. `stack` is
     room for the traversal (`new_stack()`), best made once by a caller that searches
     for many rays: an allocation per call costs as much as the triangles."""
@@ -757,10 +761,14 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
                     )
                     plane = (float(mesh_f[_U(a1)]) * nx + float(mesh_f[_U(a1 + 1)]) * ny
                              + float(mesh_f[_U(a1 + 2)]) * nz)  # fmt: skip
-                    if abs((px * nx + py * ny + pz * nz) - plane) <= delta and (
-                        (dx * nx + dy * ny + dz * nz > 0) == (side > 0)
-                    ):
-                        continue
+                    if abs((px * nx + py * ny + pz * nz) - plane) <= delta:
+                        # Three times the centroid less p, along n1.
+                        ahead = 0.0
+                        for j, p, m in ((0, px, n1x), (1, py, n1y), (2, pz, n1z)):
+                            ahead += (float(mesh_f[_U(a1 + j)]) + float(mesh_f[_U(a2 + j)])
+                                      + float(mesh_f[_U(a3 + j)]) - 3 * p) * m  # fmt: skip
+                        if ((dx * nx + dy * ny + dz * nz > 0) == (side > 0)) or ahead * side < 0:
+                            continue
                 t = framed_tuv(method_id, ox, oy, oz, ev, vx, vy, vz, kz, swap, sx, sy, sz,
                                float(mesh_f[_U(a1)]), float(mesh_f[_U(a1 + 1)]), float(mesh_f[_U(a1 + 2)]),
                                float(mesh_f[_U(a2)]), float(mesh_f[_U(a2 + 1)]), float(mesh_f[_U(a2 + 2)]),
@@ -788,7 +796,7 @@ def bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method_id, ox, oy, oz, dx, dy,
 
 @jit
 def _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_min, t_max, skip, delta,
-                 p1, side, f32):  # fmt: skip
+                 p1, side, f32, n1):  # fmt: skip
     """`bvh_nearest` of each ray o[i] + t d[i], t_min[i] < t < t_max[i], without face
     skip[i] and, where delta[i] >= 0, its rule for a ray that has just left the mesh
     at p1[i] to side[i]: (t (N,), face (N,)). The one loop behind `nearest_many`,
@@ -804,7 +812,8 @@ def _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_min, t_max
                                     float(d[i, 0]), float(d[i, 1]), float(d[i, 2]),
                                     float(t_max[i]), int(skip[i]), f32, 0, float(delta[i]), 0,
                                     float(p1[i, 0]), float(p1[i, 1]), float(p1[i, 2]),
-                                    float(side[i]), float(t_min[i]), stack)  # fmt: skip
+                                    float(side[i]), float(t_min[i]), stack, float(n1[i, 0]),
+                                    float(n1[i, 1]), float(n1[i, 2]))  # fmt: skip
     return t, face
 
 
@@ -822,7 +831,7 @@ def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip,
     return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
                         np.full(n, float(t_min)), _floats(t_max),
                         np.ascontiguousarray(skip, dtype=np.int64), np.full(n, -1.0), o,
-                        np.zeros(n), bool(f32))  # fmt: skip
+                        np.zeros(n), bool(f32), np.zeros((n, 3)))  # fmt: skip
 
 
 def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False):
@@ -837,22 +846,25 @@ def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=Fals
     above = np.where(finite, np.nextafter(t, np.inf), -np.inf)
     tf, face = _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d), below,
                             above, np.full(n, -1, dtype=np.int64), np.full(n, -1.0), o,
-                            np.zeros(n), bool(f32))  # fmt: skip
+                            np.zeros(n), bool(f32), np.zeros((n, 3)))  # fmt: skip
     return np.where(finite & (tf == t), face, -1)
 
 
 def again_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, p1, delta, inward,
-               f32=False):  # fmt: skip
-    """`bvh_nearest` of each ray o[i] + t d[i] that has just left the mesh at p1[i]: the
-    faces whose plane passes within delta[i] of p1[i] and that the ray leaves to the same
-    side as the face it left (d . n < 0 there when inward[i]) are skipped. The tree
-    flattened with the faces' unit normals (`flatten`). t (N,), +inf for none."""
+               f32=False, n1=None):  # fmt: skip
+    """`bvh_nearest` of each ray o[i] + t d[i] that has just left the mesh at p1[i], where
+    the face it left has the normal n1[i] (None: not known): the faces whose plane passes
+    within delta[i] of p1[i] and that the ray leaves to the same side as the face it left
+    (d . n < 0 there when inward[i]), or that lie on the other side of the face left, are
+    skipped. The tree flattened with the faces' unit normals (`flatten`). t (N,), +inf for
+    none."""
     o = _floats(o)
     n = len(o)
     side = np.where(np.asarray(inward, dtype=bool), -1.0, 1.0)
+    n1 = np.zeros((n, 3)) if n1 is None else _floats(n1)
     return _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d),
                         np.zeros(n), np.full(n, np.inf), np.full(n, -1, dtype=np.int64),
-                        _floats(delta), _floats(p1), side, bool(f32))[0]  # fmt: skip
+                        _floats(delta), _floats(p1), side, bool(f32), n1)[0]  # fmt: skip
 
 
 @jit

@@ -37,10 +37,12 @@ on a seam of a closed mesh, the face met from the side the ray comes from
 (`seams.silhouette`: a ray grazing an edge meets faces from both sides).
 Under "exclude" a ray that has just left a mesh, from the backed-up origin,
 skips the face it left, and the faces whose plane passes within delta of p1
-that it leaves to the same side (`bvh.bvh_nearest`): a ray refracted into a
-glass mesh on an edge would otherwise meet the neighbouring face at once and
-be taken to leave, while a mirror's corner seen from inside must still send
-the ray on to the neighbour.
+that it leaves to the same side, or that lie on the other side of the face
+left than it goes (`bvh.bvh_nearest`): a ray refracted into a glass mesh on an
+edge would otherwise meet the neighbouring face at once and be taken to
+leave, and one reflected off a convex edge would meet the face beyond it;
+while a mirror's corner seen from inside must still send the ray on to the
+neighbour.
 """
 
 import os
@@ -257,14 +259,17 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                     # leaves to the same side (see bvh_nearest). One call site: the
                     # compiled search is inlined here.
                     skip, dlt, off, side = -1, -1.0, 0, 0.0
+                    n1x, n1y, n1z = 0.0, 0.0, 0.0
                     if exclude and obj == last:
                         skip, off = last_face, int(geom[g + 1])
                         c = at_normals + 3 * (off + last_face)
-                        side = _dot(dx, dy, dz, mesh_f[c], mesh_f[c + 1], mesh_f[c + 2], f32)
+                        n1x, n1y, n1z = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
+                        side = _dot(dx, dy, dz, n1x, n1y, n1z, f32)
                         dlt = _r(delta_f * max(max(_max3(p1x, p1y, p1z), geom[g + 2]), o1), f32)
                     t, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz,
                                             dx, dy, dz, best, skip, f32, int(geom[g]), dlt, off,
-                                            p1x, p1y, p1z, side, t_min, stack)  # fmt: skip
+                                            p1x, p1y, p1z, side, t_min, stack, n1x, n1y,
+                                            n1z)  # fmt: skip
                     if t < best:
                         best, row, face = t, j, f
                     continue

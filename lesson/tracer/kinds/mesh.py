@@ -46,8 +46,9 @@ the one whose t is exactly that t (the same kernel on the same numbers);
 tracer to record per event. `again(p1, d, ...)`: a ray that has just left a
 mesh meets it again (a mesh is not flat): its nearest t from p1, skipping the
 faces whose plane passes within the spawn delta of p1 (the face just left
-and, at a seam, its neighbours; the scene's "exclude" mode has the same
-limit: surfaces closer than delta). The compiled tracer does the same per ray
+and, at a seam, the neighbours the ray leaves to the same side, or that lie
+beyond the face left from where the ray goes; the scene's "exclude" mode has
+the same limit: surfaces closer than delta). The compiled tracer does the same per ray
 (`lesson.tracer.engine.bvh.bvh_nearest(..., delta, normals)`). Skipping only
 the face just left is not enough: a ray refracted in on a seam would meet the
 neighbouring face at t ~ 1e-16 from the backed-up origin and be taken to leave.
@@ -345,11 +346,11 @@ class Mesh(Surface):
         return self._cast[key]
 
     def _brute_numpy(self, o, d, method, skip, t_max, near_t=None, delta=None, p1=None,
-                     inward=None, t_min=0.0):  # fmt: skip
+                     inward=None, t_min=0.0, n1=None):  # fmt: skip
         """Chunks of rays x faces through `lesson.triangle.triangle_hits`: the nearest t
         (ties: the lowest face). With `near_t`: the face whose t is nearest to it
-        (exactly it when it came from the same kernel). With `delta`, `p1` and
-        `inward`: the faces of `again`'s rule are skipped."""
+        (exactly it when it came from the same kernel). With `delta`, `p1`, `inward`
+        and `n1` (None: not known): the faces of `again`'s rule are skipped."""
         n, m = len(o), len(self)
         q1, q2, q3 = self._q(o.dtype)
         t = np.full(n, np.inf, dtype=o.dtype)
@@ -367,8 +368,14 @@ class Mesh(Surface):
                 if delta is not None:
                     dist = _plane_distance(p1[r], self.q1[c], self.normals[c])
                     out = d[r].astype(np.float64) @ self.normals[c].T > 0
-                    same = out == ~inward[r, None]
-                    tc = np.where((dist <= delta[r, None]) & same, np.inf, tc)
+                    passed = out == ~inward[r, None]  # left to the same side
+                    if n1 is not None:  # or lying beyond the face left (its centroid, along n1)
+                        n1_r = n1[r].astype(np.float64)
+                        corners = self.q1[c] + self.q2[c] + self.q3[c]
+                        at_p1 = 3 * np.sum(p1[r].astype(np.float64) * n1_r, axis=1)
+                        ahead = n1_r @ corners.T - at_p1[:, None]
+                        passed |= ahead * np.where(inward[r, None], -1.0, 1.0) < 0
+                    tc = np.where((dist <= delta[r, None]) & passed, np.inf, tc)
                 score = tc if near_t is None else _gap(tc, near_t[r, None])
                 j = np.argmin(score, axis=1)
                 sj = score[np.arange(len(tc)), j]
@@ -442,22 +449,27 @@ class Mesh(Surface):
     again_from_p1 = False
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None):
+    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None):
         """Rays that just left meshes `cols` at p1, now from their backed-up origin o
         along d: the nearest t from o, skipping each face whose plane passes within
         the spawn delta of p1 and that d leaves to the same side as the face left
         (d . n < 0 there when `inward`): the face left, and on a seam the
         neighbours whose crossing would be the same event again. A neighbour the ray
-        leaves to the other side (a mirror's corner seen from inside) is met."""
+        leaves to the other side (a mirror's corner seen from inside) is met, unless
+        it lies on the other side of the face left (n1 its outward normal) than the
+        ray goes: at a convex edge seen from outside, the rays beside this one
+        reflect off the face left alone."""
         meshes = arrays[0]
         t = np.full(len(p1), np.inf, dtype=p1.dtype)
         for jj in np.unique(cols):
             rows = np.flatnonzero(cols == jj)
             o1_rows = None if o1 is None else o1[rows]
-            t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method, o1_rows)
+            n1_rows = None if n1 is None else n1[rows]
+            t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method,
+                                        o1_rows, n1_rows)  # fmt: skip
         return t
 
-    def _again(self, o, p1, d, inward, method, o1=None):
+    def _again(self, o, p1, d, inward, method, o1=None, n1=None):
         # delta as the spawn's: p1's rounding grows with |p1|, the mesh's size and the
         # |coordinates| of the origin p1 was reached from (a ray from 100 sizes away)
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
@@ -473,9 +485,10 @@ class Mesh(Surface):
             from ..engine import triangle as kernel
 
             return bvh.again_many(*self._flat(np.float64), kernel.METHOD_IDS[method], o, d, p1,
-                                  delta, inward)  # fmt: skip
+                                  delta, inward, n1=n1)  # fmt: skip
         return self._brute_numpy(o, d, method, np.full(n, -1), np.full(n, np.inf),
-                                 delta=delta.astype(np.float64), p1=p1, inward=inward)[0]  # fmt: skip
+                                 delta=delta.astype(np.float64), p1=p1, inward=inward,
+                                 n1=n1)[0]  # fmt: skip
 
     # === The reference tracer: exact arithmetic, face by face === #
 
