@@ -6,8 +6,9 @@ import pytest
 
 import lesson
 from lesson.tracer import shapes
-from lesson.tracer.engine import bvh
+from lesson.tracer.engine import bvh, seams
 from lesson.tracer.engine.seams import seam_arrays
+from lesson.tracer.kinds import mesh as mesh_kind
 
 BACKENDS = ["numpy", "numba"]
 
@@ -147,6 +148,11 @@ def test_rays_in_a_mirror_room_aimed_at_its_edges_stay_in_it(backend):
         assert np.all(np.abs(p) <= 1 + 1e-12), i
 
 
+def test_the_grazing_bound_is_one_in_the_kinds_and_the_engine():
+    # (kept twice: kinds.mesh imports the engine's seams, which may not import it back)
+    assert seams.GRAZE == mesh_kind.GRAZE == 2.0**-20
+
+
 def test_seam_arrays_tell_closed_consistent_meshes_and_their_neighbours():
     mesh = cube()
     sigma, across = mesh.seams()
@@ -204,26 +210,27 @@ def test_a_convex_mirror_reflects_a_ray_from_outside_once_even_at_its_seams(back
     # neighbour lies behind the face left, and was met again at t ~ delta (8 to 12 rays
     # in 12000 aimed at a faceted sphere's vertices and edges reflected twice).
     _backend(backend)
-    rng = np.random.default_rng(9 + subdivisions)
     mesh = shapes.faceted_sphere([0.1, -0.2, 0.3], 1.5, subdivisions=subdivisions)
     kept = mesh.faces[mesh.face_index]
     pairs = np.sort(np.concatenate([kept[:, [0, 1]], kept[:, [1, 2]], kept[:, [2, 0]]]), axis=1)
     pairs = np.unique(pairs, axis=0)
-    n = 3000
-    s = rng.uniform(0, 1, (n, 1))
-    a, b = mesh.vertices[pairs[rng.integers(len(pairs), size=n)]].transpose(1, 0, 2)
-    targets = np.concatenate([mesh.vertices[rng.integers(len(mesh.vertices), size=n)],
-                              a + s * (b - a)])  # fmt: skip
-    o = origins(2 * n, rng, r=6.0)
-    d = targets - o
-    paths = lesson.Scene([mesh], backend=backend).trace_many(o, d, 4)
-    hit = paths.count >= 1
-    assert hit.mean() > 0.9
-    # A ray that grazes its first face (|cos| < 0.01) is left out: its hit point strays
-    # along the face by up to eps |o| / |cos|, farther than the spawn's delta from the
-    # neighbours' planes there (see the issue's note).
-    k = np.searchsorted(mesh.face_index, paths.faces[hit, 0])
-    cos = np.sum(mesh.normals[k] * d[hit], axis=1) / np.linalg.norm(d[hit], axis=1)
-    steep = np.abs(cos) >= 0.01
-    assert steep.mean() > 0.95
-    assert paths.count[hit][steep].max() == 1, np.bincount(paths.count[hit][steep])
+    scene, n, grazing = lesson.Scene([mesh], backend=backend), 2000, 0
+    for seed in range(3):
+        rng = np.random.default_rng(100 * subdivisions + seed)
+        s = rng.uniform(0, 1, (n, 1))
+        a, b = mesh.vertices[pairs[rng.integers(len(pairs), size=n)]].transpose(1, 0, 2)
+        targets = np.concatenate([mesh.vertices[rng.integers(len(mesh.vertices), size=n)],
+                                  a + s * (b - a)])  # fmt: skip
+        o = origins(2 * n, rng, r=6.0)
+        d = targets - o
+        paths = scene.trace_many(o, d, 4)
+        hit = paths.count >= 1
+        assert hit.mean() > 0.9
+        assert paths.count.max() == 1, (seed, np.bincount(paths.count))
+        k = np.searchsorted(mesh.face_index, paths.faces[hit, 0])
+        cos = np.sum(mesh.normals[k] * d[hit], axis=1) / np.linalg.norm(d[hit], axis=1)
+        grazing += np.sum(np.abs(cos) < 0.01)
+    # Rays that graze their first face are among them: their hit point strays along the
+    # face by up to eps |o| / |cos|, beyond a delta of p1's rounding alone from the
+    # neighbours' planes (`kinds.mesh.GRAZE`; 3 of these rays at 80 faces were trapped so).
+    assert grazing > 10

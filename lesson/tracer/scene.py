@@ -86,6 +86,7 @@ from . import allocator
 from .events import EVENTS, REFLECT, REFRACT, TIR  # (EVENTS re-exported: Paths.events)
 from .events import fresnel_at as _fresnel
 from .kinds import KINDS
+from .kinds.mesh import graze as _graze
 from .overlap import check_glass_overlap
 
 SPAWN = ("exclude", "offset", "t_min")
@@ -882,6 +883,7 @@ class Scene:
         p1 = o  # where each ray's last event was
         o1 = np.zeros(len(o), dtype=o.dtype)  # ... and max |coordinate| of its origin then
         n1 = np.zeros_like(o)  # ... and the outward normal there
+        c1 = np.ones(len(o), dtype=o.dtype)  # ... and the |cos| of the ray that met it
         # Glass rows per ray, or one for all; no glass at all: no refraction.
         per_ray = len(glass) > 1
         has_glass = bool(np.isfinite(glass).any())
@@ -889,7 +891,7 @@ class Scene:
         for k in range(max_bounces):
             if not len(idx):
                 break
-            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1, n1)
+            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1, n1, c1)
             if not hit.all():
                 idx, d = idx[hit], d[hit]
                 if not len(idx):
@@ -908,10 +910,11 @@ class Scene:
                 event[back] = REFLECT
             yield idx, point, v1, obj, event, face
             last, inward, p1, o1, n1 = obj, dot(v1, n_out) < 0, point, max_abs(o), n_out
+            c1 = _graze(d, n_out)
             o = self._spawn(point, d, v1, n, o1)
             d = v1
 
-    def _nearest(self, o, d, last, inward, p1, o1=None, n1=None):
+    def _nearest(self, o, d, last, inward, p1, o1=None, n1=None, c1=None):
         """(t, obj): each ray's nearest hit over every group (obj -1: none), the
         rays as in `_step`; the first group of equal t wins, as in the engine."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
@@ -927,6 +930,7 @@ class Scene:
                 p1,
                 o1,
                 n1,
+                c1,
             )
             closer = tg < t
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
@@ -943,17 +947,17 @@ class Scene:
                 faces[mine] = g.kind.faces_hit(*args, g.method)
         return t, obj, faces
 
-    def _step(self, o, d, last, inward, p1, o1=None, n1=None):
+    def _step(self, o, d, last, inward, p1, o1=None, n1=None, c1=None):
         """Each ray's next surface: (hit, obj, o, point, n_out, face).
 
         The rays run from o along d, having just left object `last` (-1: none)
         at p1, inwards into it or not (`inward`), p1 reached from an origin whose
         largest |coordinate| is o1 (None: the rays' first segment), the outward
-        normal there n1 (None: not known). `hit` (n,) says which met an
+        normal there n1 and the |cos| of the ray that met it c1 (None: not known). `hit` (n,) says which met an
         object; the rest is for those rays only: the object, the segment's
         origin (p1 for a sphere met again at its far root, see the module), the
         hit point, the unit outward normal there and the mesh face hit (-1)."""
-        t, obj = self._nearest(o, d, last, inward, p1, o1, n1)
+        t, obj = self._nearest(o, d, last, inward, p1, o1, n1, c1)
         hit = obj >= 0
         if not hit.all():
             o, d, t, obj, last, p1 = o[hit], d[hit], t[hit], obj[hit], last[hit], p1[hit]
@@ -1349,13 +1353,14 @@ class _Group:
             self._cache[dtype] = tuple(a.astype(dtype) for a in self._arrays)
         return self._cache[dtype]
 
-    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None, n1=None):
+    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None, n1=None, c1=None):
         """(t, j): each ray's nearest hit in this group, j its index in the group.
 
         `own` (spawn "exclude"): each ray's index into the group of the object
         it just left; p1 is where each ray's last event was (its origin before
         `_spawn`), reached from an origin of largest |coordinate| o1, with the
-        outward normal n1 there (None: not known)."""
+        outward normal n1 there and the |cos| c1 of the ray that met it (None: not
+        known)."""
         arrays = self.arrays(o.dtype)
         t = self.kind.first_root(o[:, None], d[:, None], arrays, self.method, t_min)
         if own is not None:
@@ -1366,8 +1371,10 @@ class _Group:
                 cols = own[rows]
                 o1_rows = None if o1 is None else o1[rows]
                 n1_rows = None if n1 is None else n1[rows]
+                c1_rows = None if c1 is None else c1[rows]
                 t[rows, cols] = self.kind.again(p1[rows], d[rows], arrays, cols, inward[rows],
-                                                self.method, o[rows], o1_rows, n1_rows)  # fmt: skip
+                                                self.method, o[rows], o1_rows, n1_rows,
+                                                c1_rows)  # fmt: skip
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 

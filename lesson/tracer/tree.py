@@ -31,6 +31,7 @@ from ..numbers import fmt
 from ..reflection import reflect_unit
 from .events import EVENTS, REFLECT
 from .events import fresnel_at as _fresnel
+from .kinds.mesh import graze
 
 # The event that began a segment: EVENTS, and "source" for the root.
 SEGMENT_EVENTS = (*EVENTS, "source")
@@ -142,8 +143,9 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
     last, inward = np.full(1, -1), np.zeros(1, dtype=bool)
     o1 = np.zeros(1, dtype=p0.dtype)  # max |coordinate| of the origin each p1 was reached from
     n1 = np.zeros((1, 3), dtype=p0.dtype)  # ... and the outward normal at p1
+    c1 = np.ones(1, dtype=p0.dtype)  # ... and the |cos| of the ray that met it
     for depth in range(max_depth + 1):
-        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1, n1)
+        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1, n1, c1)
         if not hit.all():
             escaped.append((seg[~hit], d[~hit], power[~hit], p1[~hit]))
             seg, d, power = seg[hit], d[hit], power[hit]
@@ -186,6 +188,7 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
         o1 = max_abs(o[row])
         o = scene._spawn(point[row], d[row], child_v, n[row], o1)
         last, inward, p1, n1 = obj[row], dot(child_v, n_out[row]) < 0, point[row], n_out[row]
+        c1 = graze(d[row], n_out[row])
         d, seg = child_v, total + np.arange(len(row))
         total += len(row)
     fields = {name: np.concatenate(x) for name, x in parts.items()}

@@ -23,9 +23,11 @@ comes from is that of the midpoint of its segment from o to p, which meets no
 face (the winding number of the closed mesh about it), and the face kept is
 the lowest one around p met from that side at the same t, to delta, if the
 face found is not one. delta is `SEAM_ULPS` ulps of the largest |coordinate|
-of p, o and the mesh, as the spawn's. A mesh that is not closed and
-consistently oriented has `sigma` = 0 and keeps its faces as found (it has no
-inside); sigma = +1 for outward faces, -1 for inward ones.
+of p, o and the mesh, as the spawn's, over max(|cos|, `kinds.mesh.GRAZE`) of
+the face found: a hit point strays along its face by up to eps |o| / |cos|. A
+mesh that is not closed and consistently oriented has `sigma` = 0 and keeps
+its faces as found (it has no inside); sigma = +1 for outward faces, -1 for
+inward ones.
 
 The mesh's arrays are `bvh.flatten`'s with `seams`: after the faces' numbers
 as given, each face's position among the tree's triangles (its vertices) and
@@ -43,6 +45,7 @@ from .triangle import framed_tuv, jit, ray_frame
 
 FAN = 32  # faces around a point looked at, at most (a vertex of valence 32)
 SEAM_ULPS = 16
+GRAZE = 2.0**-20  # as lesson.tracer.kinds.mesh.GRAZE (which imports this module)
 _U = _bvh._U
 
 
@@ -113,6 +116,7 @@ def silhouette(mesh_f, mesh_i, n_nodes, n_faces, off, count, sigma, method_id, f
     s0 = _facing(mesh_f, at_normals, off + face, dx, dy, dz)
     if s0 == 0:
         return face
+    delta /= max(abs(s0), GRAZE)  # (the hit point's stray along a face met grazing)
     # Most hits are inside a face, away from its neighbours' planes: a look at those
     # three first, before any room is made for the faces around p.
     near = False

@@ -234,9 +234,11 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
         at_glass, ray, base = i * stride, int(ids[i]), i * width
         last, inward, last_face = -1, False, -1
-        # The last event's point, and the largest |coordinate| of the origin it was
-        # reached from (p1's rounding grows with both: the spawn delta's scale).
-        p1x, p1y, p1z, o1 = ox, oy, oz, 0.0
+        # The last event's point, the largest |coordinate| of the origin it was reached
+        # from (p1's rounding grows with both: the spawn delta's scale) and the |cos| of
+        # the ray there (p1 strays along its face by up to 1 / |cos| of that: the mesh
+        # rule's delta is divided by it, at most by 1 / `kinds.mesh.GRAZE`).
+        p1x, p1y, p1z, o1, c1 = ox, oy, oz, 0.0, 1.0
         n_events = 0
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
@@ -265,7 +267,8 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         c = at_normals + 3 * (off + last_face)
                         n1x, n1y, n1z = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                         side = _dot(dx, dy, dz, n1x, n1y, n1z, f32)
-                        dlt = _r(delta_f * max(max(_max3(p1x, p1y, p1z), geom[g + 2]), o1), f32)
+                        dlt = _r(delta_f * max(max(_max3(p1x, p1y, p1z), geom[g + 2]), o1) / c1,
+                                 f32)  # fmt: skip
                     t, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz,
                                             dx, dy, dz, best, skip, f32, int(geom[g]), dlt, off,
                                             p1x, p1y, p1z, side, t_min, stack, n1x, n1y,
@@ -383,7 +386,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
             last_face = face if kind == MESH else -1
             n_events += 1
             last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
-            p1x, p1y, p1z, o1 = px, py, pz, _max3(ox, oy, oz)
+            p1x, p1y, p1z, o1, c1 = px, py, pz, _max3(ox, oy, oz), max(abs(dn), _seams.GRAZE)
             ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
                                 extent, delta_f, gamma, f32)  # fmt: skip
             dx, dy, dz = vx, vy, vz

@@ -95,11 +95,11 @@ class Surface:
     again_from_p1 = True
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None):
+    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
         """Where rays that just left objects `cols` of the group at p1 (their
         backed-up origin o; p1 reached from an origin of largest |coordinate| o1,
-        the outward normal there n1) meet them again: a flat surface (or a convex
-        one left outwards) never."""
+        the outward normal there n1, the |cos| of the ray there c1) meet them again:
+        a flat surface (or a convex one left outwards) never."""
         return np.inf
 
     # === The numerics report === #

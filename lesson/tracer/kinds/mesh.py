@@ -76,6 +76,15 @@ BVH_MIN_FACES = 2
 BVH_MIN_FACES_PYTHON = 192
 CHUNK = 16384  # ray-face pairs per numpy chunk
 SPAWN_ULPS = 16  # as lesson.tracer.scene.SPAWN_ULPS (kinds sit below the scene)
+# A hit point strays along its face by up to eps |o| / |cos| (t is a plane's distance
+# over d . n): the deltas that find the faces through a hit at |cos| = |d . n| are
+# divided by max(|cos|, GRAZE) (the seams' rule, and `again`'s for the next segment).
+GRAZE = 2.0**-20
+
+
+def graze(d, n):
+    """max(|d . n|, GRAZE) of unit directions d and normals n (N, 3), in d's dtype."""
+    return np.maximum(np.abs(dot(d, n)), GRAZE).astype(d.dtype)
 
 
 class Mesh(Surface):
@@ -218,7 +227,8 @@ class Mesh(Surface):
         extent = float(dtype.type(self.extent()))
         scale = np.maximum(np.maximum(max_abs(p), max_abs(o64[hit])), extent)
         # Twice the rule's delta: the rule itself decides, on the tree's vertices.
-        delta = 2 * seams.SEAM_ULPS * np.finfo(dtype).eps * scale
+        cos = np.sum(d64[hit] * self.normals[k[hit]], axis=1)
+        delta = 2 * seams.SEAM_ULPS * np.finfo(dtype).eps * scale / np.maximum(np.abs(cos), GRAZE)
         g = across[k[hit]]
         gap = np.abs(np.sum((p[:, None] - self.q1[g]) * self.normals[g], axis=2))
         near = hit[(gap <= delta[:, None]).any(axis=1)]
@@ -449,7 +459,7 @@ class Mesh(Surface):
     again_from_p1 = False
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None):
+    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
         """Rays that just left meshes `cols` at p1, now from their backed-up origin o
         along d: the nearest t from o, skipping each face whose plane passes within
         the spawn delta of p1 and that d leaves to the same side as the face left
@@ -458,24 +468,27 @@ class Mesh(Surface):
         leaves to the other side (a mirror's corner seen from inside) is met, unless
         it lies on the other side of the face left (n1 its outward normal) than the
         ray goes: at a convex edge seen from outside, the rays beside this one
-        reflect off the face left alone."""
+        reflect off the face left alone. delta is divided by c1 (`graze`)."""
         meshes = arrays[0]
         t = np.full(len(p1), np.inf, dtype=p1.dtype)
         for jj in np.unique(cols):
             rows = np.flatnonzero(cols == jj)
             o1_rows = None if o1 is None else o1[rows]
             n1_rows = None if n1 is None else n1[rows]
+            c1_rows = None if c1 is None else c1[rows]
             t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method,
-                                        o1_rows, n1_rows)  # fmt: skip
+                                        o1_rows, n1_rows, c1_rows)  # fmt: skip
         return t
 
-    def _again(self, o, p1, d, inward, method, o1=None, n1=None):
+    def _again(self, o, p1, d, inward, method, o1=None, n1=None, c1=None):
         # delta as the spawn's: p1's rounding grows with |p1|, the mesh's size and the
         # |coordinates| of the origin p1 was reached from (a ray from 100 sizes away)
         scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
         if o1 is not None:
             scale = np.maximum(scale, o1)
         delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
+        if c1 is not None:  # (in float64 and rounded once to the rays' dtype, as compiled)
+            delta = (delta.astype(np.float64) / c1.astype(np.float64)).astype(p1.dtype)
         n = len(p1)
         if p1.dtype == np.float64 and self._big():
             # The tree's search with the same rule, as the compiled tracer's. (Float32

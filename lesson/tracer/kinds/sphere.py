@@ -59,7 +59,7 @@ class Sphere(Surface):
         return sphere.sphere_roots(o, d, c, r, method)
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None):
+    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
         # A sphere left inwards is met again only at its far root, taken from
         # p1 itself: the backed-up origin serves the other surfaces, and
         # starting the chord there would shift it by delta each bounce.
