@@ -7,8 +7,8 @@ import pytest
 import lesson
 from lesson.tracer import shapes
 from lesson.tracer.engine import bvh, seams
-from lesson.tracer.engine.seams import seam_arrays
 from lesson.tracer.kinds import mesh as mesh_kind
+from lesson.tracer.kinds.mesh import seam_arrays
 
 BACKENDS = ["numpy", "numba"]
 

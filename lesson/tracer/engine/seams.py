@@ -172,31 +172,3 @@ def silhouette(mesh_f, mesh_i, n_nodes, n_faces, off, count, sigma, method_id, f
         if abs(t_g - t) * reach <= delta:  # (t_g inf: a miss, never within delta)
             best = g
     return face if best < 0 else best
-
-
-def seam_arrays(kept, vertices, signed_volume):
-    """(sigma, neighbours (F, 3) int64) of a mesh's kept faces `kept` (F, 3), vertex
-    indices into `vertices`: sigma +1 (-1) where every edge belongs to exactly two
-    faces that run along it in opposite directions and the signed volume is positive
-    (negative), else 0 (no inside: `silhouette` keeps the faces found); neighbours[f, e]
-    the face across side e (q1q2, q2q3, q3q1) of face f, -1 where sigma is 0. Vertices
-    with equal coordinates count as one, as for a glass mesh's check."""
-    n = len(kept)
-    none = np.full((n, 3), -1, dtype=np.int64)
-    _, weld = np.unique(vertices, axis=0, return_inverse=True)
-    w = weld.reshape(-1)[kept]
-    sides = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])  # side e of f at e n + f
-    counts = np.unique(sides, axis=0, return_counts=True)[1]
-    if len(sides) == 0 or counts.max() > 1 or signed_volume == 0:
-        return 0, none
-    # Each directed side's reverse: a closed, consistent surface has it exactly once,
-    # on the neighbour.
-    _, reverse = np.unique(np.concatenate([sides, sides[:, ::-1]]), axis=0, return_inverse=True)
-    reverse = reverse.reshape(-1)
-    fwd, back = reverse[: len(sides)], reverse[len(sides) :]
-    where = np.full(reverse.max() + 1, -1, dtype=np.int64)
-    where[fwd] = np.arange(len(sides))
-    across = where[back]
-    if np.any(across < 0):
-        return 0, none
-    return (1 if signed_volume > 0 else -1), (across % n).reshape(3, n).T.copy()
