@@ -153,6 +153,25 @@ def test_the_grazing_bound_is_one_in_the_kinds_and_the_engine():
     assert seams.GRAZE == mesh_kind.GRAZE == 2.0**-20
 
 
+@pytest.mark.parametrize("scale", [1.0, 1e-150, 1e150])
+def test_the_engines_winding_number_is_the_meshs(scale):
+    # The seam rule decides a ray's side by engine.seams.winding, one face at a time in
+    # compiled code; Mesh.winding is the numpy one that Mesh.contains and the glass
+    # checks use. Points inside, outside and near the surface of two closed meshes.
+    rng = np.random.default_rng(12)
+    for mesh in (cube(), shapes.faceted_sphere([0.3, -0.2, 0.1], 1, subdivisions=2)):
+        mesh = lesson.Mesh(mesh.vertices * scale, mesh.faces)
+        points = scale * np.concatenate(
+            [rng.uniform(-2, 2, (60, 3)), rng.uniform(-1.01, 1.01, (60, 3))]
+        )
+        flat = mesh._flat(np.float64)
+        engine = [seams.winding(*flat, 0, len(mesh), *p) for p in points.tolist()]
+        numpy = mesh.winding(points)
+        assert np.all(np.isfinite(engine)) and np.all(np.isfinite(numpy))
+        np.testing.assert_allclose(engine, numpy, rtol=0, atol=1e-12)
+        assert set(np.round(numpy).tolist()) == {0.0, 1.0}  # (both sides were drawn)
+
+
 def test_seam_arrays_tell_closed_consistent_meshes_and_their_neighbours():
     mesh = cube()
     sigma, across = mesh.seams()

@@ -184,11 +184,17 @@ def first_range(i0, i1, o_in, d_in, unit, geom, info, t_min, f32, mesh_f, mesh_i
         hit[i0 + i] = info[3 * j + 2] if j >= 0 else -1
         if j >= 0 and info[3 * j] == MESH:
             g = WIDTH * j
-            # On a seam, the face the ray meets from the side it comes from (as traced).
-            f = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces, int(geom[g + 1]),
-                                  int(geom[g + 3]), int(geom[g + 4]), info[3 * j + 1], local[i],
-                                  best[i], rays[0, i], rays[1, i], rays[2, i], rays[3, i],
-                                  rays[4, i], rays[5, i], geom[g + 2], f32)  # fmt: skip
+            f = local[i]
+            # On a seam of a closed mesh (sigma != 0), the face the ray meets from the
+            # side it comes from (as traced). Tested here: a call that passes the arrays
+            # costs their reference counts (soups of 2 and 16 faces, which have sigma 0:
+            # 5 % of the first hits' time).
+            if geom[g + 4] != 0:
+                f = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces, int(geom[g + 1]),
+                                      int(geom[g + 3]), int(geom[g + 4]), info[3 * j + 1], f,
+                                      best[i], rays[0, i], rays[1, i], rays[2, i],
+                                      rays[3, i], rays[4, i], rays[5, i], geom[g + 2],
+                                      f32)  # fmt: skip
             face[i0 + i] = mesh_i[at_given + int(geom[g + 1]) + f]
         else:
             face[i0 + i] = -1

@@ -348,11 +348,14 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                 py = _r(oy + _r(best * dy, f32), f32)
                 pz = _r(oz + _r(best * dz, f32), f32)
                 if kind == MESH:
-                    # On a seam, the face the ray meets from the side it comes from.
-                    face = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces, int(geom[g + 1]),
-                                             int(geom[g + 3]), int(geom[g + 4]), method, face,
-                                             best, ox, oy, oz, dx, dy, dz, geom[g + 2],
-                                             f32)  # fmt: skip
+                    # On a seam of a closed mesh (sigma != 0), the face the ray meets from
+                    # the side it comes from (tested here: the call's arrays cost their
+                    # reference counts, as `first.first_range` measured).
+                    if geom[g + 4] != 0:
+                        face = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces,
+                                                 int(geom[g + 1]), int(geom[g + 3]),
+                                                 int(geom[g + 4]), method, face, best, ox, oy,
+                                                 oz, dx, dy, dz, geom[g + 2], f32)  # fmt: skip
                     c = at_normals + 3 * (int(geom[g + 1]) + face)
                     mx, my, mz = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                 else:

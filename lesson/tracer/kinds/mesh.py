@@ -595,18 +595,26 @@ def _sides(faces):
     return np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
 
 
+def _welded(kept, vertices):
+    """The faces `kept` (F, 3) with each vertex index replaced by that of its
+    coordinates among the distinct ones: vertices with equal coordinates count as one
+    (the tracer's kernels are watertight between faces that share the same numbers,
+    whatever their indices)."""
+    _, weld = np.unique(vertices, axis=0, return_inverse=True)
+    return weld.reshape(-1)[kept]
+
+
 def seam_arrays(kept, vertices, signed_volume):
     """(sigma, neighbours (F, 3) int64) of a mesh's kept faces `kept` (F, 3), vertex
     indices into `vertices`: sigma +1 (-1) where every edge belongs to exactly two
     faces that run along it in opposite directions and the signed volume is positive
-    (negative), else 0 (no inside: `engine.seams.silhouette` keeps the faces found); neighbours[f, e]
-    the face across side e (q1q2, q2q3, q3q1) of face f, -1 where sigma is 0. Vertices
-    with equal coordinates count as one, as for a glass mesh's check."""
+    (negative), else 0 (no inside: `engine.seams.silhouette` keeps the faces found);
+    neighbours[f, e] the face across side e (q1q2, q2q3, q3q1) of face f, -1 where sigma
+    is 0. Vertices with equal coordinates count as one (`_welded`), as for a glass
+    mesh's check."""
     n = len(kept)
     none = np.full((n, 3), -1, dtype=np.int64)
-    _, weld = np.unique(vertices, axis=0, return_inverse=True)
-    w = weld.reshape(-1)[kept]
-    sides = _sides(w)  # side e of face f at row e n + f
+    sides = _sides(_welded(kept, vertices))  # side e of face f at row e n + f
     counts = np.unique(sides, axis=0, return_counts=True)[1]
     if len(sides) == 0 or counts.max() > 1 or signed_volume == 0:
         return 0, none
@@ -626,20 +634,17 @@ def seam_arrays(kept, vertices, signed_volume):
 def _check_solid(mesh):
     """InputError unless the kept faces of `mesh` bound a solid, outward.
 
-    Vertices count as one where their coordinates are equal (the tracer's kernels
-    are watertight between faces that share the same numbers, whatever their
-    indices). The faces of zero area are not traced, so they cannot close a hole:
-    a sliver filling a T-junction leaves the edges around it open, and the rays
-    could pass between the faces there. Closed: every edge belongs to exactly two
-    kept faces; consistently oriented: they run along it in opposite directions;
-    outward: the signed volume (1/6) sum q1 . (q2 x q3) is positive. A surface
-    with several parts is checked as a whole: a cavity (an inner surface whose
-    normals point into the hole, away from the glass) is a solid with a hole.
+    Vertices count as one where their coordinates are equal (`_welded`). The faces
+    of zero area are not traced, so they cannot close a hole: a sliver filling a
+    T-junction leaves the edges around it open, and the rays could pass between
+    the faces there. Closed: every edge belongs to exactly two kept faces;
+    consistently oriented: they run along it in opposite directions; outward: the
+    signed volume (1/6) sum q1 . (q2 x q3) is positive. A surface with several
+    parts is checked as a whole: a cavity (an inner surface whose normals point
+    into the hole, away from the glass) is a solid with a hole.
     """
     kept = mesh.faces[mesh.face_index]
-    _, weld = np.unique(mesh.vertices, axis=0, return_inverse=True)
-    w = weld.reshape(-1)[kept]
-    half, given = _sides(w), _sides(kept)  # directed, as welded and as given
+    half, given = _sides(_welded(kept, mesh.vertices)), _sides(kept)  # directed: welded, given
     face = np.tile(mesh.face_index, 3)
     _, first, count = np.unique(
         np.sort(half, axis=1), axis=0, return_index=True, return_counts=True
