@@ -14,6 +14,7 @@ from lesson.numerics.reference import trace as exact_trace
 from lesson.tracer.engine import bvh
 from lesson.tracer.engine import triangle as scalar
 from lesson.tracer.kinds import mesh as mesh_kind
+from lesson.tracer.kinds.left import Left
 from lesson.tracer.scenefile import SceneFileError, load_scene, parse_scene
 from lesson.triangle import METHODS, triangle_hits
 
@@ -396,7 +397,8 @@ def test_the_numpy_backends_face_searches_are_brute_forces(k, method, monkeypatc
     scale = np.maximum(np.max(np.abs(p1), axis=1), mesh.extent())
     delta = mesh_kind.SPAWN_ULPS * np.finfo(np.float64).eps * scale
     back = p1 - delta[:, None] * v1
-    t_again = mesh._again(back, p1, v1, inward, method)
+    left = Left(np.zeros(n, dtype=int), np.zeros(n, dtype=int), inward, p1, delta=delta)
+    t_again = mesh._again(back, left, v1, method)
     t_brute = mesh._brute_numpy(back, v1, method, np.full(n, -1), np.full(n, np.inf),
                                 delta=delta, p1=p1, inward=inward)[0]  # fmt: skip
     assert not np.any(np.isnan(t_again))

@@ -197,6 +197,54 @@ def test_seam_arrays_tell_closed_consistent_meshes_and_their_neighbours():
     assert seam_arrays(kept, mesh.vertices, 0.0)[0] == 0  # no volume: no inside
 
 
+def glass_events_are_consistent(mesh, o, d, paths):
+    """Whether each ray's events at the glass mesh alternate as they must: a ray outside
+    meets a face from the front and refracts in; inside, it meets faces from behind and
+    refracts out or reflects totally (tir). (A ray entering twice at one point, or
+    reflecting totally from outside, fails.)"""
+    d0 = d / np.linalg.norm(d, axis=1)[:, None]
+    for i in range(len(paths)):
+        path, inside, v = paths.path(i), False, d0[i]
+        for face, event, v1 in zip(path.faces, path.events, path.directions):
+            front = v @ mesh.normals[np.searchsorted(mesh.face_index, face)] < 0
+            if face < 0 or front == inside or (event == "tir" and not inside):
+                return False
+            inside ^= event == "refract"
+            v = v1
+    return True
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("far", [False, True])
+def test_rays_aimed_at_glass_vertices_and_edges_enter_and_leave_once(backend, far):
+    # Under "exclude", a ray that has just refracted in at a vertex meets the faces
+    # through it again at t ~ delta. Two bugs sent it back through the face it had just
+    # crossed: the silhouette rule, which took that face again as the one met from the
+    # side of the (backed-up) origin, trapping rays at a prism's vertex for every one of
+    # max_bounces events; and the rule's delta, which took the mesh's size where the
+    # spawn had backed the origin up by the scene's (a far object makes it larger), so
+    # that at an edge the ray entered twice. A far sphere changes the scene's size alone.
+    _backend(backend)
+    rng = np.random.default_rng(21 + far)
+    for mesh in (lesson.prism(50, glass=1.6), cube(glass=1.7)):
+        n = 240
+        v, e = mesh.vertices, mesh.edges()
+        w = rng.uniform(0, 1, (n, 1))
+        pick = e[rng.integers(len(e), size=n)]
+        target = v[pick[:, 0]] * w + v[pick[:, 1]] * (1 - w)  # on the edges, to rounding
+        target[: n // 2] = v[rng.integers(len(v), size=n // 2)]  # and exactly at vertices
+        o = target + origins(n, rng, r=4.0)
+        objects = [mesh] + ([lesson.Sphere([0, -40, 0], 0.5)] if far else [])
+        paths = lesson.Scene(objects, backend=backend).trace_many(o, target - o, 40)
+        assert np.mean(paths.count >= 2) > 0.5
+        assert glass_events_are_consistent(mesh, o, target - o, paths)
+        assert np.all(paths.count < 40)  # none trapped (a cube or prism traps none from outside)
+        if backend == "numba":  # the same events in both
+            other = lesson.Scene(objects, backend="numpy").trace_many(o, target - o, 40)
+            np.testing.assert_array_equal(paths.count, other.count)
+            np.testing.assert_array_equal(paths.flat_faces, other.flat_faces)
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_rays_aimed_at_a_glass_cubes_edges_and_corners_come_out(backend):
     # Glass decides entry or exit by the side of the face met: a grazing ray taken to

@@ -86,7 +86,7 @@ from . import allocator
 from .events import EVENTS, REFLECT, REFRACT, TIR  # (EVENTS re-exported: Paths.events)
 from .events import fresnel_at as _fresnel
 from .kinds import KINDS
-from .kinds.mesh import graze as _graze
+from .kinds.left import Left
 from .overlap import check_glass_overlap
 
 SPAWN = ("exclude", "offset", "t_min")
@@ -878,12 +878,9 @@ class Scene:
         if glass is None:
             glass = self._glass_rows(None)
         idx = np.arange(len(o))
-        last = np.full(len(o), -1)  # the object each ray just left
-        inward = np.zeros(len(o), dtype=bool)  # ... and whether into a sphere
-        p1 = o  # where each ray's last event was
-        o1 = np.zeros(len(o), dtype=o.dtype)  # ... and max |coordinate| of its origin then
-        n1 = np.zeros_like(o)  # ... and the outward normal there
-        c1 = np.ones(len(o), dtype=o.dtype)  # ... and the |cos| of the ray that met it
+        left = Left.start(o)  # where each ray's last event was, and what it left
+        exclude = self.spawn == "exclude"
+        backed = np.zeros(len(o), dtype=o.dtype)  # how far each origin was backed up
         # Glass rows per ray, or one for all; no glass at all: no refraction.
         per_ray = len(glass) > 1
         has_glass = bool(np.isfinite(glass).any())
@@ -891,9 +888,9 @@ class Scene:
         for k in range(max_bounces):
             if not len(idx):
                 break
-            hit, obj, o, point, n_out, face = self._step(o, d, last, inward, p1, o1, n1, c1)
+            hit, obj, o, point, n_out, face = self._step(o, d, left)
             if not hit.all():
-                idx, d = idx[hit], d[hit]
+                idx, d, backed = idx[hit], d[hit], backed[hit]
                 if not len(idx):
                     break
             index = (glass[idx, obj] if per_ray else glass[0, obj]) if has_glass else None
@@ -909,36 +906,27 @@ class Scene:
                 v1[back] = reflect_unit(d[back], n[back])
                 event[back] = REFLECT
             yield idx, point, v1, obj, event, face
-            last, inward, p1, o1, n1 = obj, dot(v1, n_out) < 0, point, max_abs(o), n_out
-            c1 = _graze(d, n_out)
-            o = self._spawn(point, d, v1, n, o1)
-            d = v1
+            backing = self._backing(point, max_abs(o)) if exclude else None
+            left = Left.after(obj, face, o, d, point, n_out, v1, backed, backing)
+            o = self._spawn(point, d, v1, n, left.o1)
+            d, backed = v1, (backing if exclude else backed)
 
-    def _nearest(self, o, d, last, inward, p1, o1=None, n1=None, c1=None):
+    def _nearest(self, o, d, left):
         """(t, obj): each ray's nearest hit over every group (obj -1: none), the
         rays as in `_step`; the first group of equal t wins, as in the engine."""
         t = np.full(len(o), np.inf, dtype=o.dtype)
         obj = np.full(len(o), -1)
+        own = self._local[left.last] if self.spawn == "exclude" else None
+        t_min = self.t_min if self.spawn == "t_min" else 0
         for g in self._groups:
-            tg, jg = g.nearest(
-                o,
-                d,
-                self._local[last] if self.spawn == "exclude" else None,
-                last,
-                inward,
-                self.t_min if self.spawn == "t_min" else 0,
-                p1,
-                o1,
-                n1,
-                c1,
-            )
+            tg, jg = g.nearest(o, d, own, left, t_min)
             closer = tg < t
             t[closer], obj[closer] = tg[closer], g.index[jg[closer]]
         return t, obj
 
     def _numpy_first_chunk(self, o, d):
         """`first_hits`' (t, hits, faces) of rays o, d by the numpy kernels."""
-        t, obj = self._nearest(o, d, np.full(len(o), -1), np.zeros(len(o), dtype=bool), o)
+        t, obj = self._nearest(o, d, Left.start(o))
         faces = np.full(len(o), -1)
         for g in self._groups:
             if g.kind.kind == "mesh":
@@ -947,25 +935,26 @@ class Scene:
                 faces[mine] = g.kind.faces_hit(*args, g.method)
         return t, obj, faces
 
-    def _step(self, o, d, last, inward, p1, o1=None, n1=None, c1=None):
+    def _step(self, o, d, left):
         """Each ray's next surface: (hit, obj, o, point, n_out, face).
 
-        The rays run from o along d, having just left object `last` (-1: none)
-        at p1, inwards into it or not (`inward`), p1 reached from an origin whose
-        largest |coordinate| is o1 (None: the rays' first segment), the outward
-        normal there n1 and the |cos| of the ray that met it c1 (None: not known). `hit` (n,) says which met an
-        object; the rest is for those rays only: the object, the segment's
-        origin (p1 for a sphere met again at its far root, see the module), the
-        hit point, the unit outward normal there and the mesh face hit (-1)."""
-        t, obj = self._nearest(o, d, last, inward, p1, o1, n1, c1)
+        The rays run from o along d, having just left what `left` (a `Left`)
+        says: the object left (-1: none) and the point p1 of that event, with
+        what the kinds' `again` needs to meet it again only where it should.
+        `hit` (n,) says which met an object; the rest is for those rays only:
+        the object, the segment's origin (p1 for a sphere met again at its far
+        root, see the module), the hit point, the unit outward normal there and
+        the mesh face hit (-1)."""
+        t, obj = self._nearest(o, d, left)
         hit = obj >= 0
         if not hit.all():
-            o, d, t, obj, last, p1 = o[hit], d[hit], t[hit], obj[hit], last[hit], p1[hit]
+            o, d, t, obj, left = o[hit], d[hit], t[hit], obj[hit], left.rows(hit)
+        again = obj == left.last  # (each ray meets the object it has just left)
         if self.spawn == "exclude":
             # A sphere met again (at its far root) was measured from p1.
-            again = (obj == last) & self._again_from_p1[obj]
-            if again.any():
-                o = np.where(again[:, None], p1, o)
+            back = again & self._again_from_p1[obj]
+            if back.any():
+                o = np.where(back[:, None], left.p1, o)
         # Hit point and outward normal, group by group.
         point, n_out = np.empty_like(o), np.empty_like(o)
         face = np.full(len(o), -1)
@@ -973,9 +962,17 @@ class Scene:
             mine = np.isin(obj, g.index) if len(self._groups) > 1 else slice(None)
             args = (o[mine], d[mine], t[mine], g.arrays(o.dtype), self._local[obj[mine]],
                     g.method)  # fmt: skip
-            point[mine], n_out[mine] = g.kind.surface(*args)
-            if g.kind.kind == "mesh":
-                face[mine] = g.kind.faces_hit(*args)
+            if g.kind.kind != "mesh":
+                point[mine], n_out[mine] = g.kind.surface(*args)
+                continue
+            # A mesh just left is met again under "exclude" by its own rule (`again`),
+            # which the face found must follow too: the mesh is told the face left.
+            mesh_left = left.rows(mine)
+            if self.spawn == "exclude":
+                mesh_left = mesh_left._replace(face=np.where(again[mine], mesh_left.face, -1))
+            else:
+                mesh_left = None
+            point[mine], n_out[mine], face[mine] = g.kind.hits(*args, mesh_left)
         return hit, obj, o, point, n_out, face
 
     def _bend(self, d, n_out, index):
@@ -1000,6 +997,17 @@ class Scene:
                 split[glass] = ~tir
         return v1, event, n, split
 
+    def _backing(self, point, o1=None):
+        """How far the "exclude" spawn backs the next origin up from `point` (N,), in its
+        dtype: a few units in the last place of the scene's coordinates, or of |point|
+        or o1 (the largest |coordinate| of the origin the segment to `point` came
+        from) where they are larger (p1 = o + t v0 rounds in units of |o| too)."""
+        dtype = point.dtype
+        scale = np.maximum(max_abs(point), dtype.type(self.extent))
+        if o1 is not None:
+            scale = np.maximum(scale, o1)
+        return SPAWN_ULPS * np.finfo(dtype).eps * scale
+
     def _spawn(self, point, v0, v1, n, o1=None):
         """The origin of the next segment (see the module's docstring); o1, if
         given, the largest |coordinate| of the origin of the segment that ended at
@@ -1008,11 +1016,7 @@ class Scene:
             return point
         dtype = point.dtype
         if self.spawn == "exclude":
-            scale = np.maximum(max_abs(point), dtype.type(self.extent))
-            if o1 is not None:  # (p1 = o + t v0 rounds in units of |o| too)
-                scale = np.maximum(scale, o1)
-            delta = (SPAWN_ULPS * np.finfo(dtype).eps * scale)[:, None]
-            return point - delta * v0
+            return point - self._backing(point, o1)[:, None] * v0
         # "offset": bound the rounding error of p1 = o + t v0 ...
         u = np.finfo(dtype).eps / 2
         gamma = OFFSET_ULPS * u / (1 - OFFSET_ULPS * u)
@@ -1353,28 +1357,22 @@ class _Group:
             self._cache[dtype] = tuple(a.astype(dtype) for a in self._arrays)
         return self._cache[dtype]
 
-    def nearest(self, o, d, own, last, inward, t_min, p1, o1=None, n1=None, c1=None):
+    def nearest(self, o, d, own, left, t_min):
         """(t, j): each ray's nearest hit in this group, j its index in the group.
 
         `own` (spawn "exclude"): each ray's index into the group of the object
-        it just left; p1 is where each ray's last event was (its origin before
-        `_spawn`), reached from an origin of largest |coordinate| o1, with the
-        outward normal n1 there and the |cos| c1 of the ray that met it (None: not
-        known)."""
+        it just left; `left` (a `Left`) where each ray's last event was (p1, its
+        origin before `_spawn`) and what it left there."""
         arrays = self.arrays(o.dtype)
         t = self.kind.first_root(o[:, None], d[:, None], arrays, self.method, t_min)
         if own is not None:
             # Keep `own` only for rays that left an object of this group: that
             # object is met again only where its kind says (a flat one never).
-            rows = np.flatnonzero(self.member[last] & (own >= 0))
+            rows = np.flatnonzero(self.member[left.last] & (own >= 0))
             if len(rows):
                 cols = own[rows]
-                o1_rows = None if o1 is None else o1[rows]
-                n1_rows = None if n1 is None else n1[rows]
-                c1_rows = None if c1 is None else c1[rows]
-                t[rows, cols] = self.kind.again(p1[rows], d[rows], arrays, cols, inward[rows],
-                                                self.method, o[rows], o1_rows, n1_rows,
-                                                c1_rows)  # fmt: skip
+                t[rows, cols] = self.kind.again(left.rows(rows), d[rows], arrays, cols,
+                                                self.method, o[rows])  # fmt: skip
         j = np.argmin(t, axis=1)
         return t[np.arange(len(t)), j], j
 

@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate
-from .._vec import dot, max_abs
+from .._vec import max_abs
 from ..numbers import fmt
 from ..reflection import reflect_unit
 from .events import EVENTS, REFLECT
 from .events import fresnel_at as _fresnel
-from .kinds.mesh import graze
+from .kinds.left import Left
 
 # The event that began a segment: EVENTS, and "source" for the root.
 SEGMENT_EVENTS = (*EVENTS, "source")
@@ -139,16 +139,15 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
     ends, escaped, dropped, absorbed = [], [], [], []
     # The live branches, one per segment being traced, as the tracer's state.
     seg, total = np.zeros(1, int), 1
-    o, d, p1, power = p0[None], v0[None], p0[None], np.ones(1)
-    last, inward = np.full(1, -1), np.zeros(1, dtype=bool)
-    o1 = np.zeros(1, dtype=p0.dtype)  # max |coordinate| of the origin each p1 was reached from
-    n1 = np.zeros((1, 3), dtype=p0.dtype)  # ... and the outward normal at p1
-    c1 = np.ones(1, dtype=p0.dtype)  # ... and the |cos| of the ray that met it
+    o, d, power = p0[None], v0[None], np.ones(1)
+    left = Left.start(o)  # where each branch's last event was, and what it left
+    exclude = scene.spawn == "exclude"
+    backed = np.zeros(1, dtype=p0.dtype)  # how far each branch's origin was backed up
     for depth in range(max_depth + 1):
-        hit, obj, o, point, n_out, _ = scene._step(o, d, last, inward, p1, o1, n1, c1)
+        hit, obj, o, point, n_out, face = scene._step(o, d, left)
         if not hit.all():
-            escaped.append((seg[~hit], d[~hit], power[~hit], p1[~hit]))
-            seg, d, power = seg[hit], d[hit], power[hit]
+            escaped.append((seg[~hit], d[~hit], power[~hit], left.p1[~hit]))
+            seg, d, power, backed = seg[hit], d[hit], power[hit], backed[hit]
         if not len(seg):
             break
         ends.append((seg, point, obj))
@@ -185,10 +184,11 @@ def grow(scene, p0, v0, glass, min_power, max_depth):
             )
         row, child_v, power = row[order], child_v[order], child_power[order]
         add(point[row], child_v, power, np.full(len(row), depth + 1), seg[row], child_event[order])
-        o1 = max_abs(o[row])
-        o = scene._spawn(point[row], d[row], child_v, n[row], o1)
-        last, inward, p1, n1 = obj[row], dot(child_v, n_out[row]) < 0, point[row], n_out[row]
-        c1 = graze(d[row], n_out[row])
+        backing = scene._backing(point[row], max_abs(o[row])) if exclude else None
+        left = Left.after(obj[row], face[row], o[row], d[row], point[row], n_out[row], child_v,
+                          backed[row], backing)  # fmt: skip
+        o = scene._spawn(point[row], d[row], child_v, n[row], left.o1)
+        backed = backing if exclude else backed[row]
         d, seg = child_v, total + np.arange(len(row))
         total += len(row)
     fields = {name: np.concatenate(x) for name, x in parts.items()}

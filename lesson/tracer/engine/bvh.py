@@ -834,19 +834,27 @@ def nearest_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t_max, skip,
                         np.zeros(n), bool(f32), np.zeros((n, 3)))  # fmt: skip
 
 
-def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False):
+def faces_at_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, d, t, f32=False, delta=None,
+                  p1=None, inward=None, n1=None):  # fmt: skip
     """The face whose t is exactly t[i] for each ray o[i] + t d[i] (the lowest of equal
     ones, as brute force finds it), -1 where t is not finite or no face gives it: (N,).
     The search is `bvh_nearest` between the floats either side of t[i] (an empty
-    range where t is not finite)."""
+    range where t is not finite); with `delta` (N,), for rays that have just left the
+    mesh, under `again_many`'s rule (p1, inward and n1 as there)."""
     o, t = _floats(o), _floats(t)
     n = len(o)
     finite = t < np.inf  # (not inf, not NaN)
     below = np.where(finite, np.nextafter(t, -np.inf), np.inf)
     above = np.where(finite, np.nextafter(t, np.inf), -np.inf)
+    if delta is None:
+        delta, p1, side, n1 = np.full(n, -1.0), o, np.zeros(n), np.zeros((n, 3))
+    else:
+        side = np.where(np.asarray(inward, dtype=bool), -1.0, 1.0)
+        delta, p1 = _floats(delta), _floats(p1)
+        n1 = np.zeros((n, 3)) if n1 is None else _floats(n1)
     tf, face = _search_many(mesh_f, mesh_i, n_nodes, n_faces, method_id, o, _floats(d), below,
-                            above, np.full(n, -1, dtype=np.int64), np.full(n, -1.0), o,
-                            np.zeros(n), bool(f32), np.zeros((n, 3)))  # fmt: skip
+                            above, np.full(n, -1, dtype=np.int64), delta, p1, side, bool(f32),
+                            n1)  # fmt: skip
     return np.where(finite & (tf == t), face, -1)
 
 

@@ -27,7 +27,13 @@ of p, o and the mesh, as the spawn's, over max(|cos|, `kinds.mesh.GRAZE`) of
 the face found: a hit point strays along its face by up to eps |o| / |cos|. A
 mesh that is not closed and consistently oriented has `sigma` = 0 and keeps
 its faces as found (it has no inside); sigma = +1 for outward faces, -1 for
-inward ones.
+inward ones. A ray that has just left the mesh and meets a face through the
+point it left keeps that face too: there the tracer's rule for such rays
+(`bvh.bvh_nearest` with delta) has already chosen among the faces through the
+point, and the midpoint would be taken from the backed-up origin, on the side
+of the face just left that the ray came from (measured: rays aimed at a glass
+prism's vertices were sent back through the face they had entered by, every
+event to max_bounces).
 
 The mesh's arrays are `bvh.flatten`'s with `seams`: after the faces' numbers
 as given, each face's position among the tree's triangles (its vertices) and
@@ -103,13 +109,20 @@ def winding(mesh_f, mesh_i, n_nodes, n_faces, off, count, x, y, z):
 
 @jit
 def silhouette(mesh_f, mesh_i, n_nodes, n_faces, off, count, sigma, method_id, face, t,
-               ox, oy, oz, dx, dy, dz, extent, f32):  # fmt: skip
+               ox, oy, oz, dx, dy, dz, extent, f32, p1x=0.0, p1y=0.0, p1z=0.0, near=-1.0):  # fmt: skip
     """The face (mesh-local number) that the ray o + t d meets at t: `face`, the one
-    found, unless the faces around the hit point are met from both sides (see above)."""
+    found, unless the faces around the hit point are met from both sides (see above).
+    For a ray that has just left this mesh at p1, `near` (-1: none) is the delta of
+    the search's rule for the faces through p1 (`bvh.bvh_nearest`): a face found
+    whose plane passes that near p1 was chosen by that rule, and is kept."""
     if sigma == 0:
         return face
     _, at_q1, at_q2, at_q3, at_normals, _, _, at_given = _bvh.layout(n_nodes, n_faces)
     at_pos, at_nbr = at_given + n_faces, at_given + 2 * n_faces
+    if near >= 0:
+        pos = int(mesh_i[_U(at_pos + off + face)])
+        if _plane_gap(mesh_f, at_q1, at_normals, pos, off + face, p1x, p1y, p1z) <= near:
+            return face
     px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
     scale = max(abs(px), abs(py), abs(pz), abs(ox), abs(oy), abs(oz), extent)
     delta = SEAM_ULPS * (2.0**-23 if f32 else 2.0**-52) * scale

@@ -34,11 +34,14 @@ faces in the per-face arrays, its extent) and is scanned with
 `engine.bvh.bvh_nearest` up to the best t so far (ties: the earlier object,
 then the lower face); the face hit is kept per event, its normal the face's:
 on a seam of a closed mesh, the face met from the side the ray comes from
-(`seams.silhouette`: a ray grazing an edge meets faces from both sides).
+(`seams.silhouette`: a ray grazing an edge meets faces from both sides), but
+for a face through the point the ray has just left, which the next rule chose.
 Under "exclude" a ray that has just left a mesh, from the backed-up origin,
 skips the face it left, and the faces whose plane passes within delta of p1
 that it leaves to the same side, or that lie on the other side of the face
-left than it goes (`bvh.bvh_nearest`): a ray refracted into a glass mesh on an
+left than it goes (`bvh.bvh_nearest`; delta as `kinds.left.Left.after` works it
+out, from how far the spawn backed up the origin that reached p1 and will back
+up the next): a ray refracted into a glass mesh on an
 edge would otherwise meet the neighbouring face at once and be taken to
 leave, and one reflected off a convex edge would meet the face beyond it;
 while a mirror's corner seen from inside must still send the ray on to the
@@ -153,13 +156,20 @@ def _ahead(t, t_min):
 
 
 @jit
+def _backing(px, py, pz, ox, oy, oz, extent, delta_f, f32):
+    """`Scene._backing` for one ray: how far the "exclude" spawn backs the origin up
+    from p, reached from o."""
+    return _r(delta_f * max(max(_max3(px, py, pz), extent), _max3(ox, oy, oz)), f32)
+
+
+@jit
 def _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
            extent, delta_f, gamma, f32):  # fmt: skip
     """`Scene._spawn` for one ray: the origin of the next segment."""
     if spawn == T_MIN:
         return px, py, pz
     if spawn == EXCLUDE:
-        delta = _r(delta_f * max(max(_max3(px, py, pz), extent), _max3(ox, oy, oz)), f32)
+        delta = _backing(px, py, pz, ox, oy, oz, extent, delta_f, f32)
         return (
             _r(px - _r(delta * dx, f32), f32),
             _r(py - _r(delta * dy, f32), f32),
@@ -234,11 +244,10 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
         dx, dy, dz = float(d[i, 0]), float(d[i, 1]), float(d[i, 2])
         at_glass, ray, base = i * stride, int(ids[i]), i * width
         last, inward, last_face = -1, False, -1
-        # The last event's point, the largest |coordinate| of the origin it was reached
-        # from (p1's rounding grows with both: the spawn delta's scale) and the |cos| of
-        # the ray there (p1 strays along its face by up to 1 / |cos| of that: the mesh
-        # rule's delta is divided by it, at most by 1 / `kinds.mesh.GRAZE`).
-        p1x, p1y, p1z, o1, c1 = ox, oy, oz, 0.0, 1.0
+        # The last event's point p1 and the mesh rule's delta there (`kinds.left`:
+        # `Left.after`), from how far the spawn backed up the origin of the segment that
+        # reached p1 (0: the ray's own) and will back up the next one.
+        p1x, p1y, p1z, rule, back = ox, oy, oz, 0.0, 0.0
         n_events = 0
         for _ in range(max_bounces):
             # Nearest hit, scanned in the scene's group order: the first of equal t wins.
@@ -267,8 +276,7 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                         c = at_normals + 3 * (off + last_face)
                         n1x, n1y, n1z = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                         side = _dot(dx, dy, dz, n1x, n1y, n1z, f32)
-                        dlt = _r(delta_f * max(max(_max3(p1x, p1y, p1z), geom[g + 2]), o1) / c1,
-                                 f32)  # fmt: skip
+                        dlt = rule
                     t, f = _bvh.bvh_nearest(mesh_f, mesh_i, n_nodes, n_faces, method, ox, oy, oz,
                                             dx, dy, dz, best, skip, f32, int(geom[g]), dlt, off,
                                             p1x, p1y, p1z, side, t_min, stack, n1x, n1y,
@@ -352,10 +360,12 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
                     # the side it comes from (tested here: the call's arrays cost their
                     # reference counts, as `first.first_range` measured).
                     if geom[g + 4] != 0:
+                        near = rule if exclude and obj == last else -1.0
                         face = _seams.silhouette(mesh_f, mesh_i, n_nodes, n_faces,
                                                  int(geom[g + 1]), int(geom[g + 3]),
                                                  int(geom[g + 4]), method, face, best, ox, oy,
-                                                 oz, dx, dy, dz, geom[g + 2], f32)  # fmt: skip
+                                                 oz, dx, dy, dz, geom[g + 2], f32, p1x, p1y,
+                                                 p1z, near)  # fmt: skip
                     c = at_normals + 3 * (int(geom[g + 1]) + face)
                     mx, my, mz = mesh_f[c], mesh_f[c + 1], mesh_f[c + 2]
                 else:
@@ -389,7 +399,11 @@ def trace_range(i0, i1, o, d, geom, info, glass, stride, ids, seed, spawn, t_min
             last_face = face if kind == MESH else -1
             n_events += 1
             last, inward = obj, _dot(vx, vy, vz, mx, my, mz, f32) < 0
-            p1x, p1y, p1z, o1, c1 = px, py, pz, _max3(ox, oy, oz), max(abs(dn), _seams.GRAZE)
+            if exclude:
+                d1 = _backing(px, py, pz, ox, oy, oz, extent, delta_f, f32)
+                rule = _r((2 * back + d1) / max(abs(dn), _seams.GRAZE), f32)
+                back = d1
+            p1x, p1y, p1z = px, py, pz
             ox, oy, oz = _spawn(spawn, px, py, pz, dx, dy, dz, vx, vy, vz, nx, ny, nz, ox, oy, oz,
                                 extent, delta_f, gamma, f32)  # fmt: skip
             dx, dy, dz = vx, vy, vz

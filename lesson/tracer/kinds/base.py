@@ -20,9 +20,9 @@ stacked, roots, surface, again
     root t (ascending, +inf for none) of rays (N, 1, 3) at the group's M
     objects, `first_root(..., t_min)` the first of them beyond t_min (a mesh
     answers it itself: its roots are one per face), `surface(o, d, t, arrays,
-    j, method)` the hit point and unit outward normal, `again(...)` the far t
-    at which a ray that has just left the surface meets it again (+inf: never,
-    as for a flat surface).
+    j, method)` the hit point and unit outward normal, `again(left, ...)` the
+    far t at which a ray that has just left the surface meets it again (+inf:
+    never, as for a flat surface; `left` a `kinds.left.Left`).
 case_t, case_surface, case_kernel, exact_case, exact_step, exact_normal
     the numerics: the kernel on one stiff case of `lesson.numerics.catalogue`
     (its inputs named as in the case), the time of it, and the exact twin in
@@ -95,11 +95,11 @@ class Surface:
     again_from_p1 = True
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
-        """Where rays that just left objects `cols` of the group at p1 (their
-        backed-up origin o; p1 reached from an origin of largest |coordinate| o1,
-        the outward normal there n1, the |cos| of the ray there c1) meet them again:
-        a flat surface (or a convex one left outwards) never."""
+    def again(left, d, arrays, cols, method, o=None):
+        """Where rays that just left objects `cols` of the group (`left`, a
+        `kinds.left.Left`: at p1, inwards or not, ...), now from their backed-up
+        origin o along d, meet them again: a flat surface (or a convex one left
+        outwards) never."""
         return np.inf
 
     # === The numerics report === #

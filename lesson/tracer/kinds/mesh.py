@@ -40,15 +40,17 @@ The tracer's contract (see `lesson.tracer.kinds.base`)
 ------------------------------------------------------
 A group's `stack` is one tuple of its meshes (`arrays[0]`, with an `astype`
 that keeps them). `roots` gives each ray's nearest t at each mesh (N, M);
-`surface` the point and the normal of the face hit, the face found again as
-the one whose t is exactly that t (the same kernel on the same numbers);
-`faces_hit(o, d, t, arrays, j, method)` that face, numbered as given, for a
-tracer to record per event. `again(p1, d, ...)`: a ray that has just left a
-mesh meets it again (a mesh is not flat): its nearest t from p1, skipping the
-faces whose plane passes within the spawn delta of p1 (the face just left
-and, at a seam, the neighbours the ray leaves to the same side, or that lie
-beyond the face left from where the ray goes; the scene's "exclude" mode has
-the same limit: surfaces closer than delta). The compiled tracer does the same per ray
+`hits(o, d, t, arrays, j, method, left)` the point, the normal of the face hit
+and that face, numbered as given, for a tracer to record per event: the face
+found again as the one whose t is exactly that t (the same kernel on the same
+numbers), under `again`'s rule for the rays that have just left the mesh
+(`left`, a `kinds.left.Left`); `surface` and `faces_hit` give parts of it.
+`again(left, d, ...)`: a ray that has just left a mesh meets it again (a mesh
+is not flat): its nearest t from the backed-up origin, skipping the faces
+whose plane passes within `left.delta` of p1 (the face just left and, at a
+seam, the neighbours the ray leaves to the same side, or that lie beyond the
+face left from where the ray goes; the scene's "exclude" mode has the same
+limit: surfaces closer than delta). The compiled tracer does the same per ray
 (`lesson.tracer.engine.bvh.bvh_nearest(..., delta, normals)`). Skipping only
 the face just left is not enough: a ray refracted in on a seam would meet the
 neighbouring face at t ~ 1e-16 from the backed-up origin and be taken to leave.
@@ -207,11 +209,13 @@ class Mesh(Surface):
                                               volume if abs(volume) > bound else 0.0)  # fmt: skip
         return self._cast["seams"]
 
-    def _silhouettes(self, o, d, t, k, method):
+    def _silhouettes(self, o, d, t, k, method, left=None):
         """`seams.silhouette` of the rays o + t d (t finite) that met kept faces k: the
         faces they meet from the side they come from, where they graze an edge or a
-        vertex. Only the rays within reach of a neighbouring face's plane are looked at
-        (one at a time: they are few)."""
+        vertex (but not where a ray that has just left the mesh, `left.face` >= 0, met
+        a face through the point it left: `again`'s rule decided there). Only the rays
+        within reach of a neighbouring face's plane are looked at (one at a time: they
+        are few)."""
         sigma, across = self.seams()
         if sigma == 0 or len(k) == 0:
             return k
@@ -233,11 +237,17 @@ class Mesh(Surface):
         if len(near) == 0:
             return k
         flat, mid, f32 = self._flat(dtype), kernel.METHOD_IDS[method], dtype == np.float32
+        # For a ray that has just left the mesh, p1 and the delta of `again`'s rule there.
+        p1, rule = np.zeros((len(k), 3)), np.full(len(k), -1.0)
+        if left is not None and left.delta is not None:
+            back = left.face >= 0
+            p1[back], rule[back] = left.p1[back], left.delta[back]
         k = k.copy()
         for i in near:
             k[i] = seams.silhouette(*flat, 0, len(self), sigma, mid, int(k[i]), float(t64[i]),
                                     *(float(x) for x in o64[i]), *(float(x) for x in d64[i]),
-                                    extent, f32)  # fmt: skip
+                                    extent, f32, *(float(x) for x in p1[i]),
+                                    float(rule[i]))  # fmt: skip
         return k
 
     def outward_normals(self, points, faces):
@@ -393,10 +403,19 @@ class Mesh(Surface):
                 k[r] = np.where(better, faces[j], k[r])
         return t, k
 
-    def _faces_at(self, o, d, t, method):
+    def _faces_at(self, o, d, t, method, left=None):
         """The face whose t is (exactly, from the same kernel) t for each ray (t finite):
         found with the BVH where the mesh has one (`bvh.faces_at_many`; a ray for which
-        no face gives t exactly, which the same kernel never leaves, by brute force)."""
+        no face gives t exactly, which the same kernel never leaves, by brute force).
+        The rays that have just left the mesh (`left.face` >= 0) skip the faces that
+        `again` skips, as the compiled tracer's search does: at a vertex the face left
+        may have the same t as the one met."""
+        if left is not None and np.any(left.face >= 0):
+            back = left.face >= 0
+            k = np.empty(len(o), dtype=np.int64)
+            k[~back] = self._faces_at(o[~back], d[~back], t[~back], method)
+            k[back] = self._faces_again(o[back], d[back], t[back], method, left.rows(back))
+            return k
         n = len(o)
         if self._big():
             from ..engine import bvh
@@ -412,6 +431,27 @@ class Mesh(Surface):
             m = len(rest)
             k[rest] = self._brute_numpy(o[rest], d[rest], method, np.full(m, -1),
                                         np.full(m, np.inf), near_t=t[rest])[1]  # fmt: skip
+        return k
+
+    def _faces_again(self, o, d, t, method, left):
+        """`_faces_at` for rays that have just left the mesh (`left`), under `again`'s
+        rule, with the same search as `_again` (the tree in float64, else brute force)."""
+        n, p1, inward, n1, delta = len(o), left.p1, left.inward, left.n1, left.delta
+        k, rest = np.full(n, -1, dtype=np.int64), np.arange(n)
+        if p1.dtype == np.float64 and self._big():
+            from ..engine import bvh
+            from ..engine import triangle as kernel
+
+            k = bvh.faces_at_many(*self._flat(np.float64), kernel.METHOD_IDS[method], o, d, t,
+                                  False, delta, p1, inward, n1)  # fmt: skip
+            rest = np.flatnonzero(k < 0)
+        if len(rest):
+            m = len(rest)
+            k[rest] = self._brute_numpy(o[rest], d[rest], method, np.full(m, -1),
+                                        np.full(m, np.inf), near_t=t[rest],
+                                        delta=delta[rest].astype(np.float64), p1=p1[rest],
+                                        inward=inward[rest],
+                                        n1=None if n1 is None else n1[rest])[1]  # fmt: skip
         return k
 
     # === The tracer === #
@@ -436,57 +476,53 @@ class Mesh(Surface):
         return t
 
     @staticmethod
-    def surface(o, d, t, arrays, j, method):
+    def hits(o, d, t, arrays, j, method, left=None):
+        """(point, normal, face) of each ray o + t d at mesh j of the group: the hit
+        point, the unit outward normal of the face hit and that face, numbered as
+        given, what a tracer records per event: the lowest face whose t is that t, or
+        for a ray that has just left the mesh (`left`, a `kinds.left.Left` whose face
+        is -1 for the others) the lowest that `again`'s rule lets it meet."""
         meshes = arrays[0]
         point = o + t[:, None] * d
         normal = np.empty_like(o)
-        for jj, rows, k in _faces_hit(o, d, t, meshes, j, method):
-            normal[rows] = meshes[jj].normals[k]
-        return point, normal
-
-    @staticmethod
-    def faces_hit(o, d, t, arrays, j, method):
-        """The face (numbered as given) that each ray o + t d hit on mesh j of the group:
-        what a tracer records per event (the lowest face whose t is that t)."""
-        meshes = arrays[0]
         face = np.full(len(o), -1)
-        for jj, rows, k in _faces_hit(o, d, t, meshes, j, method):
+        for jj, rows, k in _faces_hit(o, d, t, meshes, j, method, left):
+            normal[rows] = meshes[jj].normals[k]
             face[rows] = meshes[jj].face_index[k]
-        return face
+        return point, normal, face
+
+    @classmethod
+    def surface(cls, o, d, t, arrays, j, method):
+        return cls.hits(o, d, t, arrays, j, method)[:2]
+
+    @classmethod
+    def faces_hit(cls, o, d, t, arrays, j, method):
+        """The face (numbered as given) that each ray o + t d hit on mesh j of the group."""
+        return cls.hits(o, d, t, arrays, j, method)[2]
 
     again_from_p1 = False
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
-        """Rays that just left meshes `cols` at p1, now from their backed-up origin o
-        along d: the nearest t from o, skipping each face whose plane passes within
-        the spawn delta of p1 and that d leaves to the same side as the face left
-        (d . n < 0 there when `inward`): the face left, and on a seam the
-        neighbours whose crossing would be the same event again. A neighbour the ray
-        leaves to the other side (a mirror's corner seen from inside) is met, unless
-        it lies on the other side of the face left (n1 its outward normal) than the
-        ray goes: at a convex edge seen from outside, the rays beside this one
-        reflect off the face left alone. delta is divided by c1 (`graze`)."""
+    def again(left, d, arrays, cols, method, o=None):
+        """Rays that just left meshes `cols` at p1 (`left`, a `kinds.left.Left`), now
+        from their backed-up origin o along d: the nearest t from o, skipping each
+        face whose plane passes within `left.delta` of p1 and that d leaves to the
+        same side as the face left (d . n < 0 there when left inward): the face left,
+        and on a seam the neighbours whose crossing would be the same event again. A
+        neighbour the ray leaves to the other side (a mirror's corner seen from
+        inside) is met, unless it lies on the other side of the face left (n1 its
+        outward normal) than the ray goes: at a convex edge seen from outside, the
+        rays beside this one reflect off the face left alone (`kinds.left.Left.after`
+        says how far from p1 a plane through it may pass)."""
         meshes = arrays[0]
-        t = np.full(len(p1), np.inf, dtype=p1.dtype)
+        t = np.full(len(left.p1), np.inf, dtype=left.p1.dtype)
         for jj in np.unique(cols):
             rows = np.flatnonzero(cols == jj)
-            o1_rows = None if o1 is None else o1[rows]
-            n1_rows = None if n1 is None else n1[rows]
-            c1_rows = None if c1 is None else c1[rows]
-            t[rows] = meshes[jj]._again(o[rows], p1[rows], d[rows], inward[rows], method,
-                                        o1_rows, n1_rows, c1_rows)  # fmt: skip
+            t[rows] = meshes[jj]._again(o[rows], left.rows(rows), d[rows], method)
         return t
 
-    def _again(self, o, p1, d, inward, method, o1=None, n1=None, c1=None):
-        # delta as the spawn's: p1's rounding grows with |p1|, the mesh's size and the
-        # |coordinates| of the origin p1 was reached from (a ray from 100 sizes away)
-        scale = np.maximum(max_abs(p1), p1.dtype.type(self.extent()))
-        if o1 is not None:
-            scale = np.maximum(scale, o1)
-        delta = SPAWN_ULPS * np.finfo(p1.dtype).eps * scale
-        if c1 is not None:  # (in float64 and rounded once to the rays' dtype, as compiled)
-            delta = (delta.astype(np.float64) / c1.astype(np.float64)).astype(p1.dtype)
+    def _again(self, o, left, d, method):
+        p1, inward, n1, delta = left.p1, left.inward, left.n1, left.delta
         n = len(p1)
         if p1.dtype == np.float64 and self._big():
             # The tree's search with the same rule, as the compiled tracer's. (Float32
@@ -556,12 +592,13 @@ class Mesh(Surface):
         return self.vertices
 
 
-def _faces_hit(o, d, t, meshes, j, method):
+def _faces_hit(o, d, t, meshes, j, method, left=None):
     for jj in np.unique(j):
         rows = np.flatnonzero(j == jj)
         mesh, o_j, d_j, t_j = meshes[jj], o[rows], d[rows], t[rows]
-        yield jj, rows, mesh._silhouettes(o_j, d_j, t_j, mesh._faces_at(o_j, d_j, t_j, method),
-                                          method)  # fmt: skip
+        left_j = None if left is None else left.rows(rows)
+        k = mesh._faces_at(o_j, d_j, t_j, method, left_j)
+        yield jj, rows, mesh._silhouettes(o_j, d_j, t_j, k, method, left_j)
 
 
 class _Meshes(tuple):

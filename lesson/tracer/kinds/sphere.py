@@ -59,13 +59,13 @@ class Sphere(Surface):
         return sphere.sphere_roots(o, d, c, r, method)
 
     @staticmethod
-    def again(p1, d, arrays, cols, inward, method, o=None, o1=None, n1=None, c1=None):
+    def again(left, d, arrays, cols, method, o=None):
         # A sphere left inwards is met again only at its far root, taken from
         # p1 itself: the backed-up origin serves the other surfaces, and
         # starting the chord there would shift it by delta each bounce.
         c, r = arrays
-        far = sphere.sphere_roots(p1, d, c[cols], r[cols], method)[1]
-        return np.where(inward, far, np.inf)
+        far = sphere.sphere_roots(left.p1, d, c[cols], r[cols], method)[1]
+        return np.where(left.inward, far, np.inf)
 
     @staticmethod
     def surface(o, d, t, arrays, j, method):
