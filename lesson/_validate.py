@@ -39,24 +39,35 @@ def real_array(value, name, dtype, what):
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{name} must be {what}, got {value!r}") from None
+        raise InputError(f"{name} must be {what}, got {_shown(value)}") from None
     if np.iscomplexobj(raw) or (
         raw.dtype == object and any(isinstance(x, (complex, np.complexfloating)) for x in raw.flat)
     ):
-        raise InputError(f"{name} must be real numbers, got complex {value!r}")
+        raise InputError(f"{name} must be real numbers, got complex {_shown(value)}")
     if raw.dtype.kind in "bUS" or (
         raw.dtype == object and any(isinstance(x, (bool, np.bool_, str, bytes)) for x in raw.flat)
     ):
-        raise InputError(f"{name} must be {what}, got {value!r}")
+        raise InputError(f"{name} must be {what}, got {_shown(value)}")
     if dtype is None:
         dtype = np.float32 if raw.dtype == np.float32 else np.float64
     try:
         # astype copies: nothing returned shares memory with the caller's array.
         return raw.astype(dtype)
     except OverflowError:
-        raise InputError(f"{name} must be {what} within the float range, got {value!r}") from None
+        raise InputError(
+            f"{name} must be {what} within the float range, got {_shown(value)}"
+        ) from None
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be {what}, got {value!r}") from None
+        raise InputError(f"{name} must be {what}, got {_shown(value)}") from None
+
+
+def _shown(value, limit=100):
+    """repr(value) for a message, cut in the middle beyond `limit` characters (an int
+    of 400 digits, an array of a million numbers)."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 30]} ... {text[-20:]} ({len(text)} characters)"
 
 
 def vectors(value, name, dtype=None):
@@ -78,7 +89,10 @@ def directions(value, name, dtype=None):
     x, y, z = np.abs(a[..., 0]), np.abs(a[..., 1]), np.abs(a[..., 2])
     big = np.maximum(np.maximum(x, y), z)[..., None]
     if (big == 0).any():
-        raise InputError(f"{name} must not be the zero vector")
+        where = ""
+        if a.ndim > 1 and a.size > 3:
+            where = f", got it at row {int(np.flatnonzero(big.reshape(-1) == 0)[0])}"
+        raise InputError(f"{name} must not be the zero vector{where}")
     a /= big
     x, y, z = a[..., 0], a[..., 1], a[..., 2]
     a /= np.sqrt(x * x + y * y + z * z)[..., None]

@@ -5,6 +5,8 @@ the same way everywhere:
 
 - "fixed" (the default): `digits` decimals, without the "-0.0000" that
   rounding leaves: readouts, `Path.table`, `Hit`'s repr, the notebooks;
+  from 1e16 on (where a float64 has no digit after the point left), in
+  exponent form, rather than hundreds of digits of a t of 2e280;
 - "short": at most `digits` decimals, trailing zeros dropped, in exponent
   form from 1e7 on: the checks' messages, which show inputs such as 1e-4;
 - "sci": one digit and `digits` more in exponent form: errors in tables.
@@ -14,8 +16,8 @@ value, such as the error of a case without a hit) is "-".
 
 >>> fmt([0.5, -0.00001, 2]), fmt(2.0, 6, "short"), fmt(3.9e-11, 1, "sci")
 ('(0.5000, 0.0000, 2.0000)', '2', '3.9e-11')
->>> fmt([float("nan"), float("-inf")]), fmt(None)
-('(nan, -inf)', '-')
+>>> fmt([float("nan"), float("-inf")]), fmt(None), fmt(2e280)
+('(nan, -inf)', '-', '2.0000e+280')
 """
 
 import math
@@ -23,6 +25,7 @@ import math
 import numpy as np
 
 STYLES = ("fixed", "short", "sci")
+FIXED_MAX = 1e16  # "fixed" turns to exponent form from here
 
 
 def fmt(x, digits=4, style="fixed"):
@@ -50,6 +53,8 @@ def _scalar(x, digits, style):
     if not math.isfinite(x):
         return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
     if style == "fixed":
+        if abs(x) >= FIXED_MAX:
+            return f"{x:.{digits}e}"
         s = f"{x:.{digits}f}"
         return s.lstrip("-") if float(s) == 0 else s
     if style == "short":

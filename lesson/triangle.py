@@ -117,6 +117,13 @@ def _solve(v0, s, e1, e2):
     return t1, t2, t3, ~singular & _inside(t2, t3)
 
 
+# Sheared x and y all below TINY_XY (in the frame scaled to the triangle's largest
+# |coordinate|) square below float64's normal range: where an edge function is 0
+# there, the edge functions are taken again on x and y scaled up (a triangle of side 2
+# at 1e280 was missed).
+TINY_XY = 2.0**-300
+
+
 def _watertight(v0, a, b, c):
     # a, b, c = q1 - p0, q2 - p0, q3 - p0: the vertices translated so that the
     # ray starts at the origin (and scaled). Each vertex is translated on its
@@ -175,11 +182,23 @@ def _watertight_sheared(kx, ky, kz, v0, a, b, c):
             u = np.where(zero, bx64 * cy64 - by64 * cx64, u).astype(np.float32)
             v = np.where(zero, cx64 * ay64 - cy64 * ax64, v).astype(np.float32)
             w = np.where(zero, ax64 * by64 - ay64 * bx64, w).astype(np.float32)
+    else:
+        # ... or the underflow of products of sheared x and y far below the scale (the
+        # largest |coordinate|: a triangle far smaller than its distance): where every
+        # |x|, |y| < TINY_XY, those alone are scaled up by their own power of two.
+        zero = (u == 0) | (v == 0) | (w == 0)
+        if np.any(zero):
+            big = np.maximum.reduce([np.abs(x) for x in (ax, ay, bx, by, cx, cy)])
+            tiny = zero & (big > 0) & (big < TINY_XY)
+            if np.any(tiny):
+                e = np.where(tiny, exponent(np.where(tiny, big, 1.0)), 0)
+                ax, ay, bx, by, cx, cy = (scale(x, e) for x in (ax, ay, bx, by, cx, cy))
+                u, v, w = bx * cy - by * cx, cx * ay - cy * ax, ax * by - ay * bx
     # Inside when the three have one sign (zero counts for both: edges are hits).
     inside = ~(((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0)))
     det = u + v + w
     hit = inside & (det != 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv_det = 1 / np.where(hit, det, 1)
         t1 = (u * a[..., kz] + v * b[..., kz] + w * c[..., kz]) * sz * inv_det
         t2, t3 = v * inv_det, w * inv_det

@@ -14,6 +14,7 @@ import pytest
 
 import lesson
 from lesson import cli
+from lesson.tracer.engine import bvh
 from lesson.tracer.scenefile import SceneFileError, load_scene
 
 NAN, INF = float("nan"), float("inf")
@@ -48,6 +49,27 @@ BAD_POINTS = [
     ([[1, 2], [3, 4]], "shape"),
     ((None, 1, 2), "finite"),
 ]
+
+
+def test_a_huge_value_is_shown_cut_in_the_message():
+    # An int of 400 digits (a student's 10**400) was printed whole, in a message of 1200
+    # characters; a message names the argument and shows a readable part of the value.
+    with raises_naming("vertices", "within the float range", "characters") as e:
+        lesson.Mesh([[10**400, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    assert len(str(e.value)) < 250
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_zero_direction_among_many_is_told_by_its_row(backend):
+    # (as a NaN one is: a class's rays come from a file or a formula, and one of 1000 is 0)
+    if backend == "numba" and not bvh.COMPILED:
+        pytest.skip("numba is not installed")
+    d = np.tile([0.0, 0.0, 1.0], (1000, 1))
+    d[637] = 0.0
+    scene = lesson.Scene([lesson.Sphere((0, 0, 5), 1)], backend=backend)
+    for call in (scene.trace_many, scene.first_hits):
+        with raises_naming("directions", "zero", "row 637"):
+            call(np.zeros((1000, 3)), d)
 
 
 @pytest.mark.parametrize("v0, what", BAD_DIRECTIONS)

@@ -17,6 +17,7 @@ from lesson import _validate, sphere, triangle
 from lesson.numerics import reference
 from lesson.plane import plane_t
 from lesson.tracer import exercises
+from lesson.tracer.engine import bvh
 
 # 2**k spans 1e-298 ... 1e298 in float64, 1e-36 ... 1e36 in float32.
 SCALES = {
@@ -207,6 +208,37 @@ def test_tiny_and_huge_triangles_accepted(side):
     hit = tri.intersect([side / 4, side / 4, side], [0, 0, -1])
     assert hit is not None
     assert_close(hit.t, side, np.float64)
+
+
+@pytest.mark.parametrize(
+    "distance, side", [(1e280, 3.0), (1e300, 1e-3), (1e20, 1e-290), (1.0, 1e-305), (7e307, 5.0)]
+)
+def test_small_triangles_far_away_are_hit_by_every_tracer(distance, side):
+    # The watertight test scales each triangle's differences q - p0 to its largest
+    # |coordinate|, the distance here: the sheared x and y, of the order of side, then
+    # lie far below 1 and their products (the edge functions) underflowed to 0 from
+    # side / distance ~ 1e-256 on, and the triangle was missed. Aimed at a point inside,
+    # off its centre, along an axis and obliquely.
+    q = np.array([[-1.0, -1, -1], [1, -1, -1], [0, 1.5, -1]]) * [side, side, distance]
+    q[:, 2] -= distance  # the triangle at z = -2 distance, the ray from z = 0 ...
+    for target, d in (([0.1, 0.2], [0, 0, -1]), ([-0.3, -0.5], None)):
+        aim = np.array([target[0] * side, target[1] * side, -2 * distance])
+        p0 = np.array([0.0, 0.0, 0.0]) if d is not None else aim + [side, -side, 2 * distance]
+        v0 = np.array(d, float) if d is not None else aim - p0
+        # the distance to the aim (the functions make v0 unit), its norm taken scaled
+        t_exact = distance * np.linalg.norm((aim - p0) / distance)
+        hits = [
+            lesson.intersect_triangle(p0, v0, *q),
+            lesson.Mesh(q, [[0, 1, 2]]).intersect(p0, v0),
+        ]
+        for hit in hits:
+            assert hit is not None
+            assert_close(hit.t, t_exact, np.float64, ulps=8)
+        for backend in ("numpy", "numba") if bvh.COMPILED else ("numpy",):
+            for obj in (lesson.Triangle(*q), lesson.Mesh(q, [[0, 1, 2]])):
+                first = lesson.Scene([obj], backend=backend).first_hits(p0[None], v0[None])
+                assert first.hits.tolist() == [0], (backend, type(obj).__name__)
+                assert_close(first.t[0], t_exact, np.float64, ulps=8)
 
 
 @pytest.mark.parametrize("side", [1e-300, 1e-100, 1.0, 1e100, 1e300])

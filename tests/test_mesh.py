@@ -698,6 +698,21 @@ def test_scene_file_bad_mesh_files(tmp_path):
         assert "\n" not in str(e.value) and name in str(e.value)
 
 
+def test_an_obj_face_past_its_vertices_is_told_in_the_files_numbers(tmp_path):
+    # trimesh indexes the vertices from 0 and said "index 8 is out of bounds for axis
+    # 0 with size 4" of a file whose face says 9.
+    pytest.importorskip("trimesh")
+    tetra = "v 0 0 0\nv 2 0 0\nv 0 2 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 9\n"
+    (tmp_path / "t.obj").write_text(tetra)
+    (tmp_path / "s.json").write_text(json.dumps(_scene({"type": "mesh", "file": "t.obj"})))
+    with pytest.raises(
+        SceneFileError,
+        match=r"t\.obj: a face refers to a vertex the file does "
+        r"not have \(the file has 4 vertices, and OBJ faces count them from 1\)",
+    ):
+        load_scene(str(tmp_path / "s.json"))
+
+
 def test_a_mesh_file_has_its_own_size_limit_and_name_in_errors(tmp_path, monkeypatch):
     # A mesh file may be far larger than a scene file (MAX_MESH_BYTES, not the 10 MiB
     # of MAX_BYTES), and an error about it names a mesh file, not a scene file.

@@ -539,6 +539,15 @@ def _mesh_file(value, where, base):
         mesh = trimesh.load(io.BytesIO(data), file_type=ext, force="mesh", process=False)
         vertices = np.asarray(mesh.vertices, dtype=np.float64)
         faces = np.asarray(mesh.faces)
+    except IndexError as e:  # (an OBJ face past the vertices: trimesh's own text counts from 0)
+        if ext != "obj":
+            raise SceneFileError(f"{label}: cannot read the mesh ({_short(str(e), 120)})") from None
+        text = data.decode("utf-8", "replace") if isinstance(data, bytes) else data
+        n = sum(1 for line in text.splitlines() if line.split()[:1] == ["v"])
+        raise SceneFileError(
+            f"{label}: a face refers to a vertex the file does not have (the file has {n} "
+            "vertices, and OBJ faces count them from 1)"
+        ) from None
     except Exception as e:  # trimesh raises many kinds on bad files
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise SceneFileError(f"{label}: cannot read the mesh ({_short(reason, 120)})") from None

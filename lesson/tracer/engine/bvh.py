@@ -116,6 +116,8 @@ WIDEN32 = 1 + 32 * 2.0**-24
 # Python numbers rather than numpy scalars, twice as fast; compiled, they cost nothing.)
 _U = np.uint64 if COMPILED else int
 INF = float("inf")
+NAN = float("nan")
+TINY_RECIP = 2.0**-1022  # 1 / x overflows below the normal range (`_recip`)
 
 
 @dataclass(frozen=True)
@@ -477,11 +479,16 @@ def _split_compiled(lo, hi, slo, shi, centroid):
 
 @jit
 def _recip(x):
-    """1 / x, with 1 / +-0 = +-inf (numba's and Python's 1 / 0 raise)."""
+    """1 / x, with 1 / +-0 = +-inf (numba's and Python's 1 / 0 raise), and NaN where
+    1 / x would overflow (a subnormal x): a slab's bounds then are not known, and its
+    NaN t leave the ray's interval as it is (`_slab`), where inf would have cut it
+    (a ray with d_x = -5e-311 that enters a box 1e-290 wide at t = 4e20)."""
     if x == 0:
         # math's, not numpy's: a Python float, so that 0 * inf in plain Python is
         # a quiet NaN (as compiled) rather than numpy's RuntimeWarning.
         return math.copysign(INF, x)
+    if abs(x) < TINY_RECIP:
+        return NAN
     return 1 / x
 
 

@@ -150,7 +150,9 @@ def _watertight_lanes(ox, oy, oz, sx, sy, sz, kz, swap, ev, q, t, flag):
         hit = (not miss) & (det != 0) & (t1 > 0)
         back, ok_back = _pow2(e - ev[i])
         t[i] = t1 * back if hit else INF
-        flag[i] = not (ok_big & ok_scale & (ok_back | (not hit)) & (big < INF))
+        # (An edge function of 0, which may have underflowed: the scalar test decides.)
+        zero = (u == 0) | (v == 0) | (w == 0)
+        flag[i] = not (ok_big & ok_scale & (ok_back | (not hit)) & (big < INF) & (not zero))
 
 
 @jit

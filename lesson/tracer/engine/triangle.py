@@ -313,6 +313,12 @@ def _clear_miss(kz, swap, sx, sy, ax, ay, az, bx, by, bz, cx, cy, cz):
     return ((u < -eu) | (v < -ev) | (w < -ew)) & ((u > eu) | (v > ev) | (w > ew))
 
 
+# Sheared x and y all below TINY_XY (in the frame scaled to the triangle's largest
+# |coordinate|) square below float64's normal range: an edge function of 0 there is
+# taken again on them scaled up (`lesson.triangle.TINY_XY`, the same bound).
+TINY_XY = 2.0**-300
+
+
 @jit
 def _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
     """`lesson.triangle._watertight` on one ray, in its frame `_shear(v)`, and
@@ -329,11 +335,22 @@ def _watertight(kz, swap, sx, sy, sz, ax, ay, az, bx, by, bz, cx, cy, cz, f32):
     u = _r(_r(Bx * Cy, f32) - _r(By * Cx, f32), f32)
     v = _r(_r(Cx * Ay, f32) - _r(Cy * Ax, f32), f32)
     w = _r(_r(Ax * By, f32) - _r(Ay * Bx, f32), f32)
-    if f32 and ((u == 0) | (v == 0) | (w == 0)):
-        # An edge function of exactly 0 may be a float32 rounding: redo in float64.
-        u = _r(Bx * Cy - By * Cx, f32)
-        v = _r(Cx * Ay - Cy * Ax, f32)
-        w = _r(Ax * By - Ay * Bx, f32)
+    if (u == 0) | (v == 0) | (w == 0):
+        if f32:
+            # An edge function of exactly 0 may be a float32 rounding: redo in float64.
+            u = _r(Bx * Cy - By * Cx, f32)
+            v = _r(Cx * Ay - Cy * Ax, f32)
+            w = _r(Ax * By - Ay * Bx, f32)
+        else:
+            # ... or the underflow of products of sheared x and y far below the scale,
+            # which is the largest |coordinate| (a triangle far smaller than its
+            # distance): those alone by their own power of two, exactly (`TINY_XY`).
+            big = max(_max3(Ax, Ay, Bx), _max3(By, Cx, Cy))
+            if 0 < big < TINY_XY:
+                e = _exp(big)
+                Ax, Ay, Bx = _ldexp(Ax, -e), _ldexp(Ay, -e), _ldexp(Bx, -e)
+                By, Cx, Cy = _ldexp(By, -e), _ldexp(Cx, -e), _ldexp(Cy, -e)
+                u, v, w = Bx * Cy - By * Cx, Cx * Ay - Cy * Ax, Ax * By - Ay * Bx
     if ((u < 0) | (v < 0) | (w < 0)) & ((u > 0) | (v > 0) | (w > 0)):  # (see _clear_miss)
         return INF, 0.0, 0.0, False
     det = _r(_r(u + v, f32) + w, f32)
