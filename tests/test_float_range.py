@@ -210,6 +210,15 @@ def test_tiny_and_huge_triangles_accepted(side):
     assert_close(hit.t, side, np.float64)
 
 
+def test_the_kernels_share_their_constants():
+    # (each is kept twice, in lesson.triangle and in the engine's kernels, which do not
+    # import it)
+    from lesson.tracer.engine import triangle as scalar
+
+    assert scalar.TINY_XY == triangle.TINY_XY == 2.0**-300
+    assert scalar.MT_EPSILON == triangle.MT_EPSILON
+
+
 @pytest.mark.parametrize(
     "distance, side", [(1e280, 3.0), (1e300, 1e-3), (1e20, 1e-290), (1.0, 1e-305), (7e307, 5.0)]
 )
