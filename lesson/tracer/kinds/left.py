@@ -5,11 +5,11 @@ spawn, see `lesson.tracer.scene`), so the search from there may find that
 surface again at t ~ 0 by rounding. A kind's `again` decides which of its
 objects a ray meets again, and where, from what the ray left behind: the
 object (and the face of a mesh), whether it went into it, the point p1 of
-that event, the size of the
-origin p1 was reached from (p1's rounding grows with it), the outward normal
-n1 at p1, and the delta of the mesh rule there: how far from p1 a face's plane
-may pass and still count as through p1 (`after`). One record carries them
-from event to event, so that each function on the way takes one argument.
+that event, the size of the origin p1 was reached from (p1's rounding grows
+with it), the outward normal n1 at p1, and the delta of the mesh rule there:
+how far from p1 a face's plane may pass and still count as through p1
+(`after`). One record carries them from event to event, so that each
+function on the way takes one argument.
 
 >>> o = np.zeros((2, 3))
 >>> start = Left.start(o)  # the rays' first segment: nothing left yet
@@ -52,8 +52,8 @@ class Left(NamedTuple):
     def after(cls, obj, face, o, d, point, n_out, v1, back=None, backing=None):
         """The rays that went from o along d to `point` on objects `obj` (faces `face`,
         outward normal n_out there) and leave along v1; under the "exclude" spawn, `back`
-        is how far it had backed up o (0 for a ray's own origin) and `backing` how far
-        it backs up the next origin from `point` (`Scene._backing`).
+        is how far the spawn had backed o up (0 for a ray's own origin) and `backing`
+        how far it backs the next origin up from `point` (`Scene._backing`).
 
         The mesh rule's delta then bounds how far p1 lies from the true point where
         the ray met the surface, for the faces through that point to be found: p1 is
